@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# c_checks.sh - every check of the C core; stops at the first failure.
+#
+#   .ci/c_checks.sh [PYTHON]      PYTHON (or $PYTHON, default python3) must import
+#                                 numpy; it runs the golden-vector generator.
+#   FC_BUILD_ROOT=dir             where builds go (default c_core/build, git-ignored)
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+PY="${1:-${PYTHON:-python3}}"
+BUILD_ROOT="${FC_BUILD_ROOT:-$PWD/c_core/build}"
+MAKE=(make --no-print-directory -C c_core)
+n_stage=0
+
+stage() {
+    n_stage=$((n_stage + 1))
+    printf '\n==== [%d] %s ====\n' "$n_stage" "$1"
+}
+
+for cc in gcc clang; do
+    for real in double float; do
+        stage "make test CC=$cc REAL=$real"
+        "${MAKE[@]}" test CC="$cc" REAL="$real" BUILD="$BUILD_ROOT/$cc-$real"
+    done
+done
+
+for cc in gcc clang; do
+    stage "make test SAN=1 CC=$cc REAL=double (ASan + UBSan)"
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
+        "${MAKE[@]}" test SAN=1 CC="$cc" REAL=double BUILD="$BUILD_ROOT/$cc-double-san"
+done
+
+stage "make golden-test PYTHON=$PY (gcc, double, ASan + UBSan)"
+"${MAKE[@]}" golden-test SAN=1 CC=gcc REAL=double PYTHON="$PY" BUILD="$BUILD_ROOT/golden-gcc-double-san"
+
+stage "make arm (Cortex-M4F, float, no heap, no stdio)"
+"${MAKE[@]}" arm ARM_BUILD="$BUILD_ROOT/arm-cortex-m4f"
+
+printf '\n==== C checks: all %d stages passed ====\n' "$n_stage"

@@ -1,0 +1,116 @@
+# Makefile - build and test the pyfc C core (GNU make; no Python needed
+# except for golden-test).
+#
+#   make lib                      objects + static libfccore.a
+#   make test                     build and run every tests/test_*.c
+#   make test CC=clang REAL=float float build with clang
+#   make test SAN=1               with AddressSanitizer + UBSan
+#   make golden-test PYTHON=python   check against pyfc.reference (double only)
+#   make arm                      Cortex-M4F cross build + no-malloc/no-stdio check
+#   make clean
+#
+# Output goes to $(BUILD) (default build/<cc>-<real>[-san], under c_core/).
+
+CC ?= cc
+REAL ?= double
+SAN ?= 0
+PYTHON ?= python3
+EXTRA_CFLAGS ?=
+
+HERE := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
+SUFFIX := $(notdir $(firstword $(CC)))-$(REAL)$(if $(filter 1,$(SAN)),-san)
+BUILD ?= $(HERE)/build/$(SUFFIX)
+
+ifeq ($(REAL),float)
+REAL_FLAGS := -DFC_REAL_FLOAT
+else ifneq ($(REAL),double)
+$(error REAL must be double or float, not '$(REAL)')
+endif
+ifeq ($(SAN),1)
+SAN_FLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+endif
+
+WARN := -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
+        -Wcast-qual -Wstrict-prototypes -Werror
+CFLAGS_ALL = -std=c99 $(WARN) -O2 $(REAL_FLAGS) $(SAN_FLAGS) \
+             -I$(HERE)/include -I$(HERE)/src $(EXTRA_CFLAGS)
+
+SRCS  := $(sort $(wildcard $(HERE)/src/*.c))
+OBJS  := $(patsubst $(HERE)/src/%.c,$(BUILD)/obj/%.o,$(SRCS))
+TESTS := $(patsubst $(HERE)/tests/%.c,$(BUILD)/tests/%,$(sort $(wildcard $(HERE)/tests/test_*.c)))
+LIB   := $(BUILD)/libfccore.a
+
+.PHONY: all lib test golden-test arm clean
+all: lib
+
+lib: $(LIB)
+
+$(BUILD)/obj/%.o: $(HERE)/src/%.c
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(LIB): $(OBJS)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(BUILD)/tests/%: $(HERE)/tests/%.c $(OBJS) $(HERE)/tests/test_util.h
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_ALL) $< $(OBJS) -lm -o $@
+
+# Run every test, then fail if any failed.
+test: $(TESTS)
+	@fail=0; for t in $(TESTS); do \
+	    echo "== $$(basename $$t) ($(SUFFIX))"; $$t || { echo "FAILED: $$t"; fail=1; }; \
+	done; exit $$fail
+
+# ---- golden vectors from the numpy reference (pyfc.reference) ----
+GOLDEN_H := $(BUILD)/golden/golden_vectors.h
+
+golden-test: $(BUILD)/golden/golden_check
+	$(BUILD)/golden/golden_check
+
+$(GOLDEN_H): $(HERE)/tests/gen_golden.py FORCE
+	@test "$(REAL)" = double || { echo "golden-test needs REAL=double" >&2; exit 1; }
+	@mkdir -p $(@D)
+	$(PYTHON) $(HERE)/tests/gen_golden.py $@
+
+$(BUILD)/golden/golden_check: $(HERE)/tests/golden_check.c $(GOLDEN_H) $(OBJS) $(HERE)/tests/test_util.h
+	$(CC) $(CFLAGS_ALL) -I$(BUILD)/golden $< $(OBJS) -lm -o $@
+
+FORCE:
+
+# ---- Cortex-M4F cross build: float, no heap, no stdio ----
+ARM_PREFIX ?= arm-none-eabi-
+ARM_BUILD  ?= $(HERE)/build/arm-cortex-m4f
+ARM_FLAGS  := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -std=c99 \
+              -DFC_REAL_FLOAT -O2 -ffunction-sections -fdata-sections -fstack-usage \
+              $(WARN) -I$(HERE)/include -I$(HERE)/src
+ARM_OBJS   := $(patsubst $(HERE)/src/%.c,$(ARM_BUILD)/%.o,$(SRCS))
+FORBIDDEN  := malloc calloc realloc free sbrk _sbrk _sbrk_r _malloc_r _calloc_r _realloc_r \
+              _free_r printf puts putchar fprintf sprintf snprintf vprintf vfprintf \
+              vsprintf vsnprintf fwrite fputs fputc putc fflush fopen stdout stderr \
+              stdin _impure_ptr _global_impure_ptr iprintf siprintf _printf_r _puts_r
+
+$(ARM_BUILD)/%.o: $(HERE)/src/%.c
+	@mkdir -p $(@D)
+	$(ARM_PREFIX)gcc $(ARM_FLAGS) -MMD -MP -c $< -o $@
+
+arm: $(ARM_OBJS)
+	$(ARM_PREFIX)ld -r -o $(ARM_BUILD)/fccore_all.o $(ARM_OBJS)
+	$(ARM_PREFIX)ar rcs $(ARM_BUILD)/libfccore.a $(ARM_OBJS)
+	@bad=$$($(ARM_PREFIX)nm -u $(ARM_OBJS) | awk '{print $$NF}' | sort -u \
+	        | grep -Fx $(addprefix -e ,$(FORBIDDEN)) || true); \
+	if [ -n "$$bad" ]; then echo "arm: forbidden symbols referenced:" $$bad >&2; exit 1; fi
+	@echo "arm: no heap or stdio symbols referenced"
+	@echo "arm: undefined symbols of the whole core (libm / compiler runtime):"
+	@$(ARM_PREFIX)nm -u $(ARM_BUILD)/fccore_all.o | awk '{print "   ", $$NF}'
+	@dbl=$$($(ARM_PREFIX)nm -u $(ARM_BUILD)/fccore_all.o | awk '{print $$NF}' | grep -E '^__aeabi_(d|[a-z0-9]*2d$$)' || true); \
+	if [ -n "$$dbl" ]; then echo "arm: WARNING soft-float double helpers used:" $$dbl; fi
+	$(ARM_PREFIX)size $(ARM_OBJS)
+	@echo "arm: largest stack frames (bytes):"
+	@cat $(ARM_BUILD)/*.su | sort -k2,2nr | head -5 | sed 's|^.*/||; s/^/    /'
+
+clean:
+	rm -rf $(HERE)/build
+
+-include $(OBJS:.o=.d) $(ARM_OBJS:.o=.d)

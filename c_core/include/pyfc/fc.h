@@ -1,0 +1,10 @@
+/* fc.h - the public interface of the pyfc C core (one include for firmware). */
+#ifndef PYFC_FC_H
+#define PYFC_FC_H
+
+#include "fc_config.h"
+#include "fc_status.h"
+#include "fc_fuzzy.h"
+#include "fc_quantizer.h"
+
+#endif /* PYFC_FC_H */

@@ -1,0 +1,59 @@
+/* fc_config.h - scalar type and compile-time capacities of the pyfc C core.
+ *
+ * Every capacity can be overridden with -D at build time; the checks below
+ * reject values the core cannot honour. Nothing in the core allocates: all
+ * arrays are sized by these macros or supplied by the caller. */
+#ifndef PYFC_FC_CONFIG_H
+#define PYFC_FC_CONFIG_H
+
+/* cffi parses these headers after preprocessing with FC_CDEF_PARSE defined;
+ * it knows the fixed-width types itself and cannot parse libc's headers. */
+#ifndef FC_CDEF_PARSE
+#include <stddef.h>
+#include <stdint.h>
+#endif
+
+#ifdef FC_REAL_FLOAT
+typedef float fc_real;
+#else
+typedef double fc_real;
+#endif
+
+/* Highest system order n (states per agent). */
+#ifndef FC_MAX_ORDER
+#define FC_MAX_ORDER 4
+#endif
+/* Most neighbours one agent may have. */
+#ifndef FC_MAX_NEIGHBOURS
+#define FC_MAX_NEIGHBOURS 8
+#endif
+/* Most rules M of one fuzzy basis. */
+#ifndef FC_MAX_RULES
+#define FC_MAX_RULES 16
+#endif
+/* Most inputs of one fuzzy basis: step q of the design uses q inputs. */
+#ifndef FC_MAX_FLS_INPUTS
+#define FC_MAX_FLS_INPUTS FC_MAX_ORDER
+#endif
+/* Most magnitude levels u_k of a quantizer (the code book). */
+#ifndef FC_QUANT_MAX_LEVELS
+#define FC_QUANT_MAX_LEVELS 96
+#endif
+
+#if FC_MAX_ORDER < 1 || FC_MAX_ORDER > 4
+#error "FC_MAX_ORDER must be in 1..4 (the exact derivatives use jets of degree <= 3)"
+#endif
+#if FC_MAX_NEIGHBOURS < 1 || FC_MAX_NEIGHBOURS > 64
+#error "FC_MAX_NEIGHBOURS must be in 1..64"
+#endif
+#if FC_MAX_RULES < 1 || FC_MAX_RULES > 64
+#error "FC_MAX_RULES must be in 1..64"
+#endif
+#if FC_MAX_FLS_INPUTS < FC_MAX_ORDER
+#error "FC_MAX_FLS_INPUTS must be at least FC_MAX_ORDER"
+#endif
+#if FC_QUANT_MAX_LEVELS < 1 || FC_QUANT_MAX_LEVELS > 1000
+#error "FC_QUANT_MAX_LEVELS must be in 1..1000"
+#endif
+
+#endif /* PYFC_FC_CONFIG_H */

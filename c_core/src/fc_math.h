@@ -1,0 +1,33 @@
+/* fc_math.h - libm calls at the precision of fc_real (private to the core). */
+#ifndef PYFC_FC_MATH_H
+#define PYFC_FC_MATH_H
+
+#include <math.h>
+#include "pyfc/fc_config.h"
+
+#define FC_R(x) ((fc_real)(x))
+
+#ifdef FC_REAL_FLOAT
+#define FC_EXP expf
+#define FC_SQRT sqrtf
+#define FC_TANH tanhf
+#define FC_CBRT cbrtf
+#define FC_FABS fabsf
+#define FC_POW powf
+#define FC_REAL_MAX FLT_MAX
+#else
+#define FC_EXP exp
+#define FC_SQRT sqrt
+#define FC_TANH tanh
+#define FC_CBRT cbrt
+#define FC_FABS fabs
+#define FC_POW pow
+#define FC_REAL_MAX DBL_MAX
+#endif
+
+#include <float.h>
+
+/* isfinite is a C99 macro that works at any floating precision. */
+#define FC_IS_FINITE(v) (isfinite(v))
+
+#endif /* PYFC_FC_MATH_H */

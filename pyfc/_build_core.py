@@ -1,0 +1,65 @@
+"""cffi builder for ``pyfc._core`` (API mode, out-of-line).
+
+The cdef is the firmware's own public header run through the C preprocessor,
+so the declarations Python sees cannot drift from the ones C compiles against.
+Integer ``FC_*`` capacity macros are re-emitted as ``#define`` lines so that
+Python can read them as ``lib.FC_MAX_ORDER``.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sysconfig
+
+from cffi import FFI
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+INCLUDE = os.path.join(ROOT, "c_core", "include")
+SRC = os.path.join(ROOT, "c_core", "src")
+UMBRELLA = os.path.join(INCLUDE, "pyfc", "fc.h")
+
+
+def _preprocessor() -> list[str]:
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    return shlex.split(cc) + ["-E", "-P", "-DFC_CDEF_PARSE", "-I", INCLUDE]
+
+
+def _run(args: list[str]) -> str:
+    return subprocess.run(args, check=True, capture_output=True, text=True).stdout
+
+
+def cdef_source() -> str:
+    """The declarations of fc.h, preprocessed, plus its integer FC_ macros."""
+    decls = _run(_preprocessor() + [UMBRELLA])
+    macros = _run(_preprocessor() + ["-dM", UMBRELLA])
+    # values after full expansion: evaluate each FC_ macro through the preprocessor
+    names = sorted(set(re.findall(r"^#define (FC_[A-Z0-9_]+) ", macros, re.M)) - {"FC_CDEF_PARSE"})
+    probe = "\n".join(f'"{n}" {n}' for n in names)  # a string literal is not expanded
+    expanded = subprocess.run(
+        _preprocessor() + ["-include", UMBRELLA, "-"],
+        input=probe, check=True, capture_output=True, text=True,
+    ).stdout
+    defines = []
+    for line in expanded.splitlines():
+        m = re.fullmatch(r'"(FC_[A-Z0-9_]+)" \(*\s*(\d+)\s*\)*', line.strip())
+        if m:
+            defines.append(f"#define {m.group(1)} {m.group(2)}")
+    return decls + "\n" + "\n".join(defines) + "\n"
+
+
+ffibuilder = FFI()
+ffibuilder.cdef(cdef_source())
+ffibuilder.set_source(
+    "pyfc._core",
+    '#include "pyfc/fc.h"\n',
+    sources=sorted(os.path.join("c_core", "src", f) for f in os.listdir(SRC) if f.endswith(".c")),
+    include_dirs=[INCLUDE],
+    extra_compile_args=["-O2"],
+    libraries=["m"],
+)
+
+if __name__ == "__main__":
+    ffibuilder.compile(verbose=True)

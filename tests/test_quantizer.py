@@ -1,0 +1,232 @@
+"""Quantizers: sector bound, admissible levels, symmetry, hysteresis, thresholds, errors."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from pyfc import Quantizer, QuantizerRangeError, rho_from_delta
+from pyfc.quantizer import MAX_LEVELS
+from pyfc.reference import QuantizerRef
+
+MODES = [("log", "relay"), ("hysteresis", "relay"), ("hysteresis", "literal")]
+params = st.tuples(st.floats(1e-3, 1.0), st.floats(0.05, 0.95))
+
+
+def walk(seed, n=400, amplitude=1.0):
+    """A random walk whose largest |u| is amplitude."""
+    rng = np.random.default_rng(seed)
+    w = np.cumsum(rng.normal(0, 1, n))
+    return w / max(np.abs(w).max(), 1e-300) * amplitude
+
+
+def admissible_magnitudes(q: Quantizer) -> np.ndarray:
+    k = np.arange(1, q.n_levels + 1)
+    uk = q.rho ** (1 - k) * q.u_min
+    base = np.concatenate([[0.0], uk])
+    return np.concatenate([base, uk * (1 + q.delta)]) if q.kind == "hysteresis" else base
+
+
+@pytest.mark.parametrize("kind, reading", MODES)
+@settings(max_examples=60, deadline=None)
+@given(p=params, seed=st.integers(0, 2**32 - 1))
+def test_sector_bound_and_admissible_levels(kind, reading, p, seed):
+    u_min, rho = p
+    q = Quantizer(kind, u_min, rho=rho, reading=reading)
+    u = walk(seed, amplitude=min(20 * u_min, 0.9 * q.u_max))
+    out = q.run(u)
+    big = np.abs(u) > u_min
+    assert np.all(np.abs(out[big] - u[big]) <= q.delta * np.abs(u[big]) * (1 + 1e-12))
+    assert np.all(np.abs(out[~big] - u[~big]) <= u_min * (1 + 1e-12))
+    allowed = admissible_magnitudes(q)
+    rel = np.min(np.abs(np.abs(out)[:, None] - allowed[None, :]), axis=1)
+    assert np.all(rel == 0.0)
+    assert np.all((np.sign(out) == np.sign(u)) | (out == 0))
+
+
+@pytest.mark.parametrize("kind, reading", MODES + [("none", "relay")])
+@settings(max_examples=40, deadline=None)
+@given(p=params, seed=st.integers(0, 2**32 - 1))
+def test_odd_symmetry(kind, reading, p, seed):
+    u = walk(seed, amplitude=20 * p[0])
+    a = Quantizer(kind, p[0], rho=p[1], reading=reading).run(u)
+    b = Quantizer(kind, p[0], rho=p[1], reading=reading).run(-u)
+    np.testing.assert_array_equal(a, -b)
+
+
+@pytest.mark.parametrize("kind, reading", MODES)
+@settings(max_examples=40, deadline=None)
+@given(p=params, seed=st.integers(0, 2**32 - 1), repeat=st.integers(2, 6))
+def test_unchanged_input_holds_the_output(kind, reading, p, seed, repeat):
+    u = np.repeat(walk(seed, 100, amplitude=20 * p[0]), repeat)
+    out = Quantizer(kind, p[0], rho=p[1], reading=reading).run(u)
+    same = u[1:] == u[:-1]
+    assert np.all(out[1:][same] == out[:-1][same])
+
+
+@pytest.mark.parametrize("kind, reading", MODES + [("none", "relay")])
+@settings(max_examples=60, deadline=None)
+@given(p=params, seed=st.integers(0, 2**32 - 1))
+def test_c_matches_reference_exactly(kind, reading, p, seed):
+    u_min, rho = p
+    q = Quantizer(kind, u_min, rho=rho, reading=reading, n_levels=40)
+    u = walk(seed, 300, amplitude=min(30 * u_min, q.u_max))
+    got = q.run(u)
+    ref = QuantizerRef(kind, u_min, rho, n_levels=40, reading=reading).run(u)
+    np.testing.assert_array_equal(got, ref)
+
+
+def band_oscillation(q: Quantizer, k: int = 5, n: int = 400) -> np.ndarray:
+    """Rise into the band (u_k, u_{k+1}] of the level u_k(1+delta), then oscillate
+    inside it across the log quantizer's threshold u_k/(1-delta)."""
+    uk = q.rho ** (1 - k) * q.u_min
+    lo, hi = uk * 1.02, uk * (1 + q.delta) / (1 - q.delta) * 0.98
+    assert lo < uk / (1 - q.delta) < hi
+    return np.concatenate([np.linspace(0, hi, 50), lo + (hi - lo) * (0.5 + 0.5 * np.sin(np.arange(n)))])
+
+
+def jumps(x):
+    return int(np.count_nonzero(np.abs(np.diff(x)) > 1e-12))
+
+
+def test_relay_hysteresis_never_switches_inside_one_band_but_log_does():
+    hyst = Quantizer("hysteresis", 0.01, delta=0.1, reading="relay")
+    u = band_oscillation(hyst)
+    settle = 50
+    assert jumps(hyst.run(u)[settle:]) == 0
+    log_out = Quantizer("log", 0.01, delta=0.1).run(u)
+    assert jumps(log_out[settle:]) > 100
+    # the literal reading toggles on every reversal: that is what it means
+    lit = Quantizer("hysteresis", 0.01, delta=0.1, reading="literal").run(u)
+    assert jumps(lit[settle:]) > 100
+
+
+def thresholds(q: Quantizer):
+    k = np.arange(1, q.n_levels + 1)
+    uk = q.rho ** (1 - k) * q.u_min
+    rise = np.empty(2 * q.n_levels)
+    rise[0::2], rise[1::2] = uk, uk / (1 - q.delta)
+    fall = np.concatenate([[q.u_min / (1 + q.delta)], rise[:-1]])
+    return rise, fall
+
+
+@pytest.mark.parametrize("reading", ["relay", "literal"])
+@pytest.mark.parametrize("u_min, delta", [(0.01, 0.1), (0.02, 0.1), (0.5, 0.3)])
+def test_monotone_sweeps_switch_exactly_at_the_definition_thresholds(reading, u_min, delta):
+    """Rising, code c starts just above its threshold T_c (at T_c the output is c-1);
+    falling, code c-1 starts exactly at T_c. Thresholds computed from the definition.
+    At exactly u_min/(1+delta) the falling column is silent and both readings give 0."""
+    K = 12
+    q = Quantizer("hysteresis", u_min, delta=delta, reading=reading, n_levels=K)
+    rise, fall = thresholds(q)  # rise[c-1], fall[c-1]: the thresholds of code c
+    probe, expected = [], []
+    for c in range(1, 2 * K):
+        probe += [rise[c - 1], np.nextafter(rise[c - 1], np.inf)]
+        expected += [c - 1, c]
+    probe.append(rise[2 * K - 1])  # u_max itself: still code 2K-1
+    expected.append(2 * K - 1)
+    got = []
+    for v in probe:
+        q.step(v)
+        got.append(q.last_code)
+    assert got == expected
+    # now fall from u_max down through every falling threshold
+    probe, expected = [], []
+    for c in range(2 * K - 1, 0, -1):
+        probe += [np.nextafter(fall[c - 1], np.inf), fall[c - 1]]
+        expected += [c, c - 1]
+    got = []
+    for v in probe:
+        q.step(v)
+        got.append(q.last_code)
+    assert got == expected
+
+
+def test_log_quantizer_thresholds():
+    q = Quantizer("log", 0.01, delta=0.1, n_levels=10)
+    rise, _ = thresholds(q)
+    upper = rise[1::2]  # u_k / (1 - delta)
+    dead = 0.01 / 1.1
+    assert q.step(dead) == 0.0 and q.step(np.nextafter(dead, 1)) == pytest.approx(0.01, rel=0)
+    for k, t in enumerate(upper[:-1], start=1):
+        assert q.last_code in range(0, 2 * 10 + 1)
+        q.step(t)
+        assert q.last_code == 2 * k - 1
+        q.step(np.nextafter(t, np.inf))
+        assert q.last_code == 2 * k + 1
+
+
+def test_pass_through_is_identity():
+    u = walk(1, amplitude=100.0)
+    np.testing.assert_array_equal(Quantizer("none", 0.01, delta=0.1).run(u), u)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(rho=0.0), "rho must be finite and lie in \\(0, 1\\)"),
+    (dict(rho=1.0), "rho must be finite and lie in \\(0, 1\\)"),
+    (dict(rho=-0.5), "rho must be finite and lie in \\(0, 1\\)"),
+    (dict(rho=math.nan), "rho must be finite and lie in \\(0, 1\\)"),
+    (dict(rho=math.inf), "rho must be finite and lie in \\(0, 1\\)"),
+    (dict(rho=0.8, u_min=0.0), "u_min must be finite and > 0"),
+    (dict(rho=0.8, u_min=-1.0), "u_min must be finite and > 0"),
+    (dict(rho=0.8, u_min=math.nan), "u_min must be finite and > 0"),
+    (dict(rho=0.8, u_min=math.inf), "u_min must be finite and > 0"),
+    (dict(rho=0.8, n_levels=0), f"n_levels must be in 1..{MAX_LEVELS}"),
+    (dict(rho=0.8, n_levels=MAX_LEVELS + 1), f"n_levels must be in 1..{MAX_LEVELS}"),
+    (dict(rho=1e-10, n_levels=MAX_LEVELS), "overflow"),
+    (dict(delta=1.5), "delta must lie in \\(0, 1\\)"),
+    (dict(rho=0.5, delta=0.1), "exactly one of rho"),
+    (dict(), "exactly one of rho"),
+    (dict(rho=0.5, kind="cubic"), "kind must be one of"),
+    (dict(rho=0.5, reading="lazy"), "reading must be one of"),
+])
+def test_invalid_parameters_raise_value_error(kwargs, match):
+    kwargs = dict(kwargs)
+    kind = kwargs.pop("kind", "hysteresis")
+    u_min = kwargs.pop("u_min", 0.01)
+    with pytest.raises(ValueError, match=match):
+        Quantizer(kind, u_min, **kwargs)
+
+
+def test_type_errors():
+    with pytest.raises(TypeError, match="u_min must be a real number"):
+        Quantizer("log", "0.1", rho=0.5)
+    with pytest.raises(TypeError, match="n_levels must be an integer"):
+        Quantizer("log", 0.1, rho=0.5, n_levels=2.5)
+    with pytest.raises(TypeError, match="kind must be a string"):
+        Quantizer(2, 0.1, rho=0.5)
+
+
+@pytest.mark.parametrize("kind", ["log", "hysteresis"])
+def test_bad_inputs_raise_and_lose_nothing(kind):
+    q = Quantizer(kind, 0.01, delta=0.1, n_levels=20)
+    before = q.step(0.05)
+    code = q.last_code
+    for bad in (math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match="NaN or infinite"):
+            q.step(bad)
+        assert q.last_code == code
+    with pytest.raises(QuantizerRangeError, match="u_max"):
+        q.step(q.u_max * 1.0001)
+    assert q.last_code == code
+    assert q.step(0.05) == before  # state intact: the same input holds
+    with pytest.raises(ValueError, match="at sample 2"):
+        q.run([0.05, 0.06, math.nan, 0.07])
+
+
+def test_delta_and_rho_are_one_parameter():
+    assert rho_from_delta(0.1) == pytest.approx(0.9 / 1.1)
+    q = Quantizer("log", 0.01, delta=0.1)
+    assert q.delta == pytest.approx(0.1, rel=1e-15)
+
+
+@pytest.mark.parametrize("reading", ["relay", "literal"])
+def test_falling_onto_the_silent_point_keeps_the_sector_bound(reading):
+    """From far above straight to u_min/(1+delta): holding the old level (the spec's
+    literal rule) would put q = 4.27 against u = 0.075; the bound needs |q - u| <= u_min."""
+    q = Quantizer("hysteresis", 0.1, rho=0.5, reading=reading)
+    q.step(5.0)
+    edge = 0.1 / (1 + q.delta)
+    out = q.step(edge)
+    assert abs(out - edge) <= 0.1
+    assert out == 0.0
