@@ -6,5 +6,7 @@
 #include "fc_status.h"
 #include "fc_fuzzy.h"
 #include "fc_quantizer.h"
+#include "fc_agent.h"
+#include "fc_plant.h"
 
 #endif /* PYFC_FC_H */

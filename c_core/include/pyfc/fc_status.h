@@ -26,7 +26,34 @@
     X(FC_E_QUANT_RHO, "quantizer rho must be finite and lie in (0, 1)")                \
     X(FC_E_QUANT_LEVELS, "quantizer n_levels must be in 1.." FC_XSTR(FC_QUANT_MAX_LEVELS))       \
     X(FC_E_QUANT_OVERFLOW, "quantizer levels overflow the scalar type: lower n_levels") \
-    X(FC_E_QUANT_RANGE, "|u| exceeds the quantizer's top level u_max")
+    X(FC_E_QUANT_RANGE, "|u| exceeds the quantizer's top level u_max")                \
+    X(FC_E_AGENT_ORDER, "agent order n must be in 1.." FC_XSTR(FC_MAX_ORDER))          \
+    X(FC_E_AGENT_SLOTS, "agent n_slots must be in 0.." FC_XSTR(FC_MAX_NEIGHBOURS))     \
+    X(FC_E_AGENT_POWER, "agent powers p_1..p_{n-1} must be odd integers in 1.." FC_XSTR(FC_MAX_POWER)) \
+    X(FC_E_AGENT_C, "agent gains c_1..c_n must be finite and > 0")                     \
+    X(FC_E_AGENT_M, "agent gain m must be finite and > 0")                             \
+    X(FC_E_AGENT_P, "agent gain p (of u) must be finite and > 0")                      \
+    X(FC_E_AGENT_GAMMA, "agent gamma and gamma_nb of every step must be finite and > 0") \
+    X(FC_E_AGENT_CHI, "agent chi_1..chi_n must be finite and > 0")                     \
+    X(FC_E_AGENT_ETA, "agent eta_1..eta_n must be finite and > 0")                     \
+    X(FC_E_AGENT_EPS_BAR, "agent eps_bar_1..eps_bar_n must be finite and >= 0")        \
+    X(FC_E_AGENT_KAPPA, "agent kappa must be finite and > 0")                          \
+    X(FC_E_AGENT_DELTA, "agent delta must be finite, lie in [0, 1) and be >= the quantizer's delta")                \
+    X(FC_E_AGENT_ROOT_MODE, "agent root_mode must be FC_ROOT_EXACT or FC_ROOT_SMOOTH")  \
+    X(FC_E_AGENT_ROOT_EPS, "agent root_eps must be finite and > 0 for FC_ROOT_SMOOTH")  \
+    X(FC_E_AGENT_PHI_MAX, "agent phi_max must be finite and >= 0 (0: no cap)")         \
+    X(FC_E_AGENT_FLS, "agent fuzzy basis of step q must have q inputs and 1.." FC_XSTR(FC_MAX_RULES) " rules") \
+    X(FC_E_AGENT_THETA0, "agent theta0 must be finite")                                \
+    X(FC_E_AGENT_LAMBDA0, "agent lambda0 must be finite")                              \
+    X(FC_E_AGENT_WEIGHT, "neighbour weights a_ij must be finite and >= 0")             \
+    X(FC_E_AGENT_MU, "pinning gain mu must be finite and >= 0")                        \
+    X(FC_E_AGENT_DT, "dt must be finite and > 0")                                      \
+    X(FC_E_WORKSPACE, "workspace smaller than fc_agent_workspace_size()")              \
+    X(FC_E_SINGULAR, "exact odd root met alphabar = 0, where its derivative is infinite: use FC_ROOT_SMOOTH") \
+    X(FC_E_NONFINITE_RESULT, "the step produced a non-finite value (the loop has diverged); state unchanged") \
+    X(FC_E_PLANT_KIND, "plant kind must be FC_PLANT_EXAMPLE1 or FC_PLANT_EXAMPLE2")   \
+    X(FC_E_PLANT_PARAM, "plant: n_agents >= 1, substeps >= 1, finite dt > 0 and finite t, A, w") \
+    X(FC_E_NETWORK, "network: agents must share one order, slots <= max_slots, neighbour indices in range and not self")
 
 #define FC_STATUS_ENUM_ITEM(name, msg) name,
 typedef enum { FC_STATUS_LIST(FC_STATUS_ENUM_ITEM) FC_STATUS_COUNT } fc_status;

@@ -1,0 +1,168 @@
+/* test_agent.c - the controller step in C: validation, lossless errors, a closed
+ * loop of the paper's Example 1 (network step + plant) that converges. The
+ * numerics against the independent reference are checked from Python. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "pyfc/fc.h"
+#include "test_util.h"
+
+#define R(x) ((fc_real)(x))
+#define N_AG 3
+
+static fc_real work[200000];
+
+static void example1_config(fc_agent_config *c, int i)
+{
+    static const fc_real cc[N_AG][2] = {{R(0.15), R(0.05)}, {R(0.35), R(0.01)}, {R(0.35), R(0.01)}};
+    static const fc_real mm[N_AG] = {R(0.5), R(0.25), R(0.25)}, pp[N_AG] = {R(0.1), R(0.08), R(0.08)};
+    static const fc_real lam0[N_AG][2] = {{R(0), R(0.2)}, {R(0), R(0.2)}, {R(0.2), R(0.2)}};
+    memset(c, 0, sizeof *c);
+    c->order = 2;
+    c->n_slots = 2;
+    c->power[0] = 3;
+    for (int q = 0; q < 2; q++) {
+        c->c[q] = cc[i][q];
+        c->gamma[q] = c->gamma_nb[q] = q == 1 ? R(3) : R(1);
+        c->chi[q] = R(0.01);
+        c->eta[q] = R(1);
+        c->eps_bar[q] = R(0.01);
+        c->lambda0[q] = lam0[i][q];
+    }
+    c->m = mm[i];
+    c->p = pp[i];
+    c->kappa = R(0.01);
+    c->delta = R(0.1);
+    c->root_mode = FC_ROOT_EXACT;
+    c->phi_max = R(10);
+    fc_real centres[5 * 2], sigmas[5 * 2];
+    for (int w = 0; w < 5; w++)
+        for (int k = 0; k < 2; k++) {
+            centres[w * 2 + k] = R(2 - w);
+            sigmas[w * 2 + k] = R(2);
+        }
+    c->has_fls[1] = 1;
+    CHECK(fc_fuzzy_init(&c->fls[1], 2, 5, centres, sigmas) == FC_OK);
+    for (int w = 0; w < 5; w++)
+        c->theta0[1][w] = R(0.2);
+    c->quantizer.kind = FC_QUANT_HYSTERESIS;
+    c->quantizer.reading = FC_HYST_RELAY;
+    c->quantizer.u_min = R(0.01);
+    c->quantizer.rho = R(0.9) / R(1.1);
+    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+}
+
+static void test_init_rejects_each_bad_parameter(void)
+{
+    fc_agent_config c;
+    fc_agent a;
+#define BAD(stmt, code)                                                                           \
+    do {                                                                                           \
+        example1_config(&c, 0);                                                                    \
+        stmt;                                                                                      \
+        CHECKF(fc_agent_init(&a, &c) == (code), "%s -> %s", #stmt,                                \
+               fc_status_name(fc_agent_init(&a, &c)));                                             \
+    } while (0)
+    BAD(c.order = 0, FC_E_AGENT_ORDER);
+    BAD(c.order = FC_MAX_ORDER + 1, FC_E_AGENT_ORDER);
+    BAD(c.n_slots = FC_MAX_NEIGHBOURS + 1, FC_E_AGENT_SLOTS);
+    BAD(c.power[0] = 2, FC_E_AGENT_POWER);
+    BAD(c.power[0] = FC_MAX_POWER + 2, FC_E_AGENT_POWER);
+    BAD(c.c[1] = R(0), FC_E_AGENT_C);
+    BAD(c.c[0] = (fc_real)NAN, FC_E_AGENT_C);
+    BAD(c.m = R(-1), FC_E_AGENT_M);
+    BAD(c.p = R(0), FC_E_AGENT_P);
+    BAD(c.gamma_nb[0] = R(0), FC_E_AGENT_GAMMA);
+    BAD(c.chi[1] = (fc_real)INFINITY, FC_E_AGENT_CHI);
+    BAD(c.eta[0] = R(0), FC_E_AGENT_ETA);
+    BAD(c.eps_bar[0] = R(-0.1), FC_E_AGENT_EPS_BAR);
+    BAD(c.kappa = R(0), FC_E_AGENT_KAPPA);
+    BAD(c.delta = R(1), FC_E_AGENT_DELTA);
+    BAD(c.delta = R(0.05), FC_E_AGENT_DELTA); /* below the quantizer's delta */
+    BAD(c.root_mode = 7, FC_E_AGENT_ROOT_MODE);
+    BAD((c.root_mode = FC_ROOT_SMOOTH, c.root_eps = R(0)), FC_E_AGENT_ROOT_EPS);
+    BAD(c.phi_max = R(-1), FC_E_AGENT_PHI_MAX);
+    BAD(c.fls[1].n_inputs = 1, FC_E_AGENT_FLS);
+    BAD(c.theta0[1][2] = (fc_real)NAN, FC_E_AGENT_THETA0);
+    BAD(c.lambda0[1] = (fc_real)NAN, FC_E_AGENT_LAMBDA0);
+    BAD(c.quantizer.rho = R(1), FC_E_QUANT_RHO);
+#undef BAD
+    CHECK(fc_agent_init(NULL, &c) == FC_E_NULL);
+    example1_config(&c, 0);
+    CHECK(fc_agent_init(&a, &c) == FC_OK);
+}
+
+static void test_errors_lose_nothing(void)
+{
+    fc_agent_config c;
+    fc_agent a, before;
+    fc_agent_output o;
+    example1_config(&c, 0);
+    CHECK(fc_agent_init(&a, &c) == FC_OK);
+    const fc_real x[2] = {R(0.6), R(0.45)}, xnb[4] = {R(0.65), R(0.6), R(0.75), R(0.6)};
+    const fc_real w[2] = {R(1), R(1)}, yr[3] = {R(2), R(0), R(0)};
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, sizeof work / sizeof work[0], &o) == FC_OK);
+    memcpy(&before, &a, sizeof a);
+    const size_t need = fc_agent_workspace_size(&a);
+    CHECK(need > 0 && need < sizeof work / sizeof work[0]);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, need - 1, &o) == FC_E_WORKSPACE);
+    fc_real xbad[2] = {(fc_real)NAN, R(0.45)};
+    CHECK(fc_agent_step(&a, xbad, xnb, w, R(1), yr, R(0.01), work, need, &o) == FC_E_NONFINITE_INPUT);
+    const fc_real wbad[2] = {R(-1), R(1)};
+    CHECK(fc_agent_step(&a, x, xnb, wbad, R(1), yr, R(0.01), work, need, &o) == FC_E_AGENT_WEIGHT);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(-1), yr, R(0.01), work, need, &o) == FC_E_AGENT_MU);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0), work, need, &o) == FC_E_AGENT_DT);
+    CHECK(memcmp(&before, &a, sizeof a) == 0);
+    /* and the exact workspace size suffices */
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, need, &o) == FC_OK);
+    CHECK(isfinite(o.u) && o.u * o.e[1] <= R(0));
+}
+
+static void test_example1_closed_loop_converges(void)
+{
+    fc_agent agents[N_AG];
+    fc_agent_config c;
+    for (int i = 0; i < N_AG; i++) {
+        example1_config(&c, i);
+        CHECK(fc_agent_init(&agents[i], &c) == FC_OK);
+    }
+    const int idx[N_AG * 2] = {1, 2, 0, 2, 0, 1};
+    const fc_real wt[N_AG * 2] = {R(1), R(1), R(1), R(1), R(1), R(1)};
+    const fc_real mu[N_AG] = {R(1), R(0), R(0)}, yr[3] = {R(2), R(0), R(0)};
+    fc_real x[N_AG * 2] = {R(0.6), R(0.45), R(0.65), R(0.6), R(0.75), R(0.6)};
+    fc_real u[N_AG], qu[N_AG], pw[4 * N_AG * 2];
+    fc_plant plant = {FC_PLANT_EXAMPLE1, R(0.02), R(0.005)};
+    int failed = 0;
+    const fc_real dt = R(0.01);
+    const int steps = 30000; /* 300 s */
+    int ok = 1;
+    for (int k = 0; k < steps && ok; k++) {
+        ok &= fc_network_step(agents, N_AG, 2, x, idx, wt, mu, yr, dt, work, sizeof work / sizeof work[0],
+                              u, qu, &failed) == FC_OK;
+        ok &= fc_plant_rk4(&plant, N_AG, (fc_real)k * dt, dt, 1, x, qu, pw) == FC_OK;
+    }
+    CHECKF(ok, "the loop stopped (agent %d)", failed);
+    for (int i = 0; i < N_AG; i++) {
+        const double err = fabs((double)(x[2 * i] - R(2)));
+#ifdef FC_REAL_FLOAT
+        CHECKF(err < 0.05, "agent %d |y - y_r| = %g after 300 s", i + 1, err);
+#else
+        CHECKF(err < 0.02, "agent %d |y - y_r| = %g after 300 s", i + 1, err);
+#endif
+    }
+    /* a neighbour index that points at the agent itself is refused before any step */
+    const int bad_idx[N_AG * 2] = {0, 2, 0, 2, 0, 1};
+    fc_agent copy0 = agents[0];
+    CHECK(fc_network_step(agents, N_AG, 2, x, bad_idx, wt, mu, yr, dt, work, sizeof work / sizeof work[0], u, qu,
+                          &failed) == FC_E_NETWORK);
+    CHECK(memcmp(&copy0, &agents[0], sizeof copy0) == 0);
+}
+
+int main(void)
+{
+    RUN(test_init_rejects_each_bad_parameter);
+    RUN(test_errors_lose_nothing);
+    RUN(test_example1_closed_loop_converges);
+    return tu_summary();
+}

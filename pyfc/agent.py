@@ -1,0 +1,216 @@
+"""One agent's controller (wraps fc_agent): configuration, step, evaluation."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+
+from ._arrays import real_array
+from ._core import ffi, lib
+from ._status import check
+from .fuzzy import FuzzyBasis
+from .quantizer import KINDS, READINGS, rho_from_delta
+
+MAX_ORDER = lib.FC_MAX_ORDER
+MAX_SLOTS = lib.FC_MAX_NEIGHBOURS
+ROOT_MODES = {"exact": lib.FC_ROOT_EXACT, "smooth": lib.FC_ROOT_SMOOTH}
+
+
+@dataclasses.dataclass
+class QuantizerSpec:
+    kind: str = "hysteresis"
+    u_min: float = 0.01
+    delta: float = 0.1
+    reading: str = "relay"
+    n_levels: int = lib.FC_QUANT_MAX_LEVELS
+
+
+@dataclasses.dataclass
+class AgentConfig:
+    """Parameters of one agent; per-step sequences have length `order`.
+
+    fls[q-1] is the fuzzy basis of step q (with q inputs) or None; theta0[q-1]
+    its initial estimate (a scalar fills every rule).
+    """
+
+    order: int
+    c: Sequence[float]
+    m: float
+    p: float
+    powers: Sequence[int] | None = None  # p_1..p_{n-1}; default all 3
+    gamma: Sequence[float] | None = None  # default 1
+    gamma_nb: Sequence[float] | None = None  # default = gamma
+    chi: Sequence[float] | None = None  # default 0.01
+    eta: Sequence[float] | None = None  # default 1
+    eps_bar: Sequence[float] | None = None  # default 0.01
+    kappa: float = 0.01
+    delta: float | None = None  # default: the quantizer's delta
+    fls: Sequence[FuzzyBasis | None] | None = None
+    theta0: Sequence[float | Sequence[float]] | None = None
+    lambda0: Sequence[float] | None = None
+    root_mode: str = "exact"  # or "smooth" (root_eps)
+    root_eps: float = 1e-3
+    phi_max: float = 10.0  # soft cap on varphi in the robust terms; 0 = the literal design
+    quantizer: QuantizerSpec = dataclasses.field(default_factory=QuantizerSpec)
+
+    def per_step(self, name: str, default: float) -> np.ndarray:
+        value = getattr(self, name)
+        if value is None:
+            return np.full(self.order, float(default))
+        arr = real_array(value, name)
+        if arr.ndim == 0:
+            return np.full(self.order, float(arr))
+        if arr.shape != (self.order,):
+            raise ValueError(f"{name} must have one value per step: shape ({self.order},), got {arr.shape}")
+        return arr
+
+
+def _fill_config(cfg: AgentConfig, n_slots: int):
+    if isinstance(cfg.order, bool) or not isinstance(cfg.order, (int, np.integer)):
+        raise TypeError(f"order must be an integer in 1..{MAX_ORDER}")
+    n = int(cfg.order)
+    if not 1 <= n <= MAX_ORDER:
+        raise ValueError(f"order must be in 1..{MAX_ORDER}, got {n}")
+    if not 0 <= n_slots <= MAX_SLOTS:
+        raise ValueError(f"an agent may have 0..{MAX_SLOTS} neighbours, got {n_slots}")
+    c = ffi.new("fc_agent_config *")
+    c.order, c.n_slots = n, n_slots
+    powers = [3] * (n - 1) if cfg.powers is None else list(cfg.powers)
+    if len(powers) != n - 1:
+        raise ValueError(f"powers must list p_1..p_{{n-1}}: {n - 1} odd integers, got {len(powers)}")
+    for k, pk in enumerate(powers):
+        if isinstance(pk, bool) or not isinstance(pk, (int, np.integer)):
+            raise TypeError(f"powers[{k}] must be an odd integer in 1..{lib.FC_MAX_POWER}")
+        c.power[k] = int(pk)
+    for name, default in (("c", None), ("gamma", 1.0), ("chi", 0.01), ("eta", 1.0), ("eps_bar", 0.01)):
+        if default is None and getattr(cfg, name) is None:
+            raise ValueError(f"{name} is required: one value per step")
+        vals = cfg.per_step(name, default if default is not None else 0.0)
+        for k in range(n):
+            getattr(c, name)[k] = vals[k]
+    gnb = cfg.per_step("gamma_nb", 0.0) if cfg.gamma_nb is not None else cfg.per_step("gamma", 1.0)
+    for k in range(n):
+        c.gamma_nb[k] = gnb[k]
+    lam0 = cfg.per_step("lambda0", 0.0)
+    for k in range(n):
+        c.lambda0[k] = lam0[k]
+    c.m, c.p, c.kappa = float(cfg.m), float(cfg.p), float(cfg.kappa)
+    qs = cfg.quantizer
+    if qs.kind not in KINDS:
+        raise ValueError(f"quantizer.kind must be one of {sorted(KINDS)}, got {qs.kind!r}")
+    if qs.reading not in READINGS:
+        raise ValueError(f"quantizer.reading must be one of {sorted(READINGS)}, got {qs.reading!r}")
+    if not (0.0 < qs.delta < 1.0):
+        raise ValueError(f"quantizer.delta must lie in (0, 1), got {qs.delta}")
+    c.quantizer.kind, c.quantizer.reading = KINDS[qs.kind], READINGS[qs.reading]
+    c.quantizer.u_min, c.quantizer.rho = float(qs.u_min), rho_from_delta(float(qs.delta))
+    c.quantizer.n_levels = int(qs.n_levels)
+    c.delta = float(qs.delta if cfg.delta is None else cfg.delta)
+    if cfg.root_mode not in ROOT_MODES:
+        raise ValueError(f"root_mode must be one of {sorted(ROOT_MODES)}, got {cfg.root_mode!r}")
+    c.root_mode, c.root_eps = ROOT_MODES[cfg.root_mode], float(cfg.root_eps)
+    c.phi_max = float(cfg.phi_max)
+    fls = [None] * n if cfg.fls is None else list(cfg.fls)
+    if len(fls) != n:
+        raise ValueError(f"fls must have one entry (a FuzzyBasis or None) per step: {n}, got {len(fls)}")
+    theta0 = [0.0] * n if cfg.theta0 is None else list(cfg.theta0)
+    if len(theta0) != n:
+        raise ValueError(f"theta0 must have one entry per step: {n}, got {len(theta0)}")
+    for q, basis in enumerate(fls):
+        if basis is None:
+            continue
+        if not isinstance(basis, FuzzyBasis):
+            raise TypeError(f"fls[{q}] must be a FuzzyBasis or None")
+        if basis.n_inputs != q + 1:
+            raise ValueError(f"fls[{q}] (step {q + 1}) must have {q + 1} inputs, got {basis.n_inputs}")
+        c.has_fls[q] = 1
+        c.fls[q] = basis._c_struct[0]
+        t0 = np.broadcast_to(real_array(theta0[q], f"theta0[{q}]"), (basis.n_rules,))
+        for w in range(basis.n_rules):
+            c.theta0[q][w] = t0[w]
+    return c
+
+
+class Agent:
+    """fc_agent with its own workspace."""
+
+    def __init__(self, config: AgentConfig, n_slots: int):
+        self.config = config
+        self.order = int(config.order)
+        self.n_slots = int(n_slots)
+        self._cfg = _fill_config(config, self.n_slots)
+        self._a = ffi.new("fc_agent *")
+        check(lib.fc_agent_init(self._a, self._cfg), "AgentConfig")
+        self._work = np.empty(max(1, lib.fc_agent_workspace_size(self._a)))
+        self._work_c = ffi.from_buffer("fc_real[]", self._work)
+        self._out = ffi.new("fc_agent_output *")
+
+    @property
+    def workspace_size(self) -> int:
+        return int(lib.fc_agent_workspace_size(self._a))
+
+    def reset(self) -> None:
+        lib.fc_agent_reset(self._a)
+
+    @property
+    def lam(self) -> np.ndarray:
+        lam = getattr(self._a, "lambda")  # a Python keyword, so no attribute syntax
+        return np.array(ffi.unpack(lam, self.order))
+
+    def theta(self, step: int) -> np.ndarray:
+        """theta_q for step q = 1..n (empty where there is no basis)."""
+        basis = self._basis(step)
+        return np.array([self._a.theta[step - 1][w] for w in range(basis.n_rules)]) if basis else np.empty(0)
+
+    def theta_nb(self, slot: int, step: int) -> np.ndarray:
+        basis = self._basis(step)
+        return np.array([self._a.theta_nb[slot][step - 1][w] for w in range(basis.n_rules)]) if basis else np.empty(0)
+
+    def _basis(self, step: int):
+        fls = self.config.fls
+        return None if fls is None else fls[step - 1]
+
+    def _inputs(self, x, x_nb, a_nb, mu, yr):
+        n, B = self.order, self.n_slots
+        xv = real_array(x, "x", (n,))
+        xn = real_array(np.zeros((0, n)) if x_nb is None else x_nb, "x_nb", (B, n))
+        an = real_array(np.zeros(0) if a_nb is None else a_nb, "a_nb", (B,))
+        yv = real_array(np.zeros(n + 1) if yr is None else yr, "yr", (n + 1,))
+        return xv, xn, an, float(mu), yv
+
+    def _result(self) -> dict:
+        o, n = self._out, self.order
+        res = {
+            "u": o.u, "qu": o.qu, "v": o.v,
+            "e": np.array(ffi.unpack(o.e, n)),
+            "alpha": np.array(ffi.unpack(o.alpha, n - 1)) if n > 1 else np.empty(0),
+            "abar": np.array(ffi.unpack(o.abar, n)),
+            "phi": np.array(ffi.unpack(o.phi, n - 1)) if n > 1 else np.empty(0),
+            "K": np.array(ffi.unpack(o.known, n - 1)) if n > 1 else np.empty(0),
+            "lamdot": np.array(ffi.unpack(o.lambda_dot, n)),
+        }
+        res["theta_dot"] = [np.array([o.theta_dot[q][w] for w in range(b.n_rules)]) if b else None
+                            for q, b in enumerate(self.config.fls or [None] * n)]
+        res["theta_nb_dot"] = [[np.array([o.theta_nb_dot[s][q][w] for w in range(b.n_rules)]) if b else None
+                                for q, b in enumerate((self.config.fls or [None] * n)[: n - 1])]
+                               for s in range(self.n_slots)]
+        return res
+
+    def eval(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None) -> dict:
+        """Every design quantity at the current estimates; nothing advances."""
+        xv, xn, an, mu, yv = self._inputs(x, x_nb, a_nb, mu, yr)
+        st = lib.fc_agent_eval(self._a, ffi.from_buffer("fc_real[]", xv), ffi.from_buffer("fc_real[]", xn),
+                               ffi.from_buffer("fc_real[]", an), mu, ffi.from_buffer("fc_real[]", yv),
+                               self._work_c, self._work.size, self._out)
+        check(st, "Agent.eval")
+        return self._result()
+
+    def step(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None, dt: float = 0.01) -> dict:
+        xv, xn, an, mu, yv = self._inputs(x, x_nb, a_nb, mu, yr)
+        st = lib.fc_agent_step(self._a, ffi.from_buffer("fc_real[]", xv), ffi.from_buffer("fc_real[]", xn),
+                               ffi.from_buffer("fc_real[]", an), mu, ffi.from_buffer("fc_real[]", yv),
+                               float(dt), self._work_c, self._work.size, self._out)
+        check(st, "Agent.step")
+        return self._result()

@@ -1,0 +1,306 @@
+"""Scenarios: TOML files describing a network, its plants, controllers and run.
+
+Per-agent values may be given once for all agents, per step (a list of n), or
+per agent (a list of N lists). Every error names the offending key.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+from importlib import resources
+
+import numpy as np
+
+from .agent import AgentConfig, QuantizerSpec
+from .fuzzy import FuzzyBasis
+from .graph import Graph
+from .plants import ExamplePlant, StrictFeedbackPlant
+from .reference_signal import Reference
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid; the message names the key."""
+
+
+@dataclasses.dataclass
+class Scenario:
+    name: str
+    description: str
+    graph: Graph
+    configs: list[AgentConfig]
+    plant: object
+    reference: Reference
+    x0: np.ndarray
+    duration: float
+    dt: float
+    substeps: int
+    paper: dict
+    source: str
+
+    @property
+    def n_agents(self) -> int:
+        return self.graph.n_agents
+
+    @property
+    def order(self) -> int:
+        return int(self.configs[0].order)
+
+    def with_quantizer(self, kind: str) -> "Scenario":
+        cfgs = [dataclasses.replace(c, quantizer=dataclasses.replace(c.quantizer, kind=kind)) for c in self.configs]
+        return dataclasses.replace(self, configs=cfgs)
+
+
+def shipped() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("pyfc.scenarios").iterdir() if p.name.endswith(".toml"))
+
+
+def load(name_or_path: str) -> Scenario:
+    """A shipped scenario by name (``example1``) or a TOML file by path."""
+    path = pathlib.Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {name_or_path!r} not found")
+        text, source = path.read_text(), str(path)
+    else:
+        res = resources.files("pyfc.scenarios") / f"{name_or_path}.toml"
+        if not res.is_file():
+            raise ScenarioError(f"no scenario named {name_or_path!r}; shipped: {', '.join(shipped())}")
+        text, source = res.read_text(), f"pyfc/scenarios/{name_or_path}.toml"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    return parse(data, source)
+
+
+# ------------------------------------------------------------------ parsing
+
+class _Table:
+    def __init__(self, data: dict, prefix: str, source: str):
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{source}: [{prefix}] must be a table")
+        self.data, self.prefix, self.source = data, prefix, source
+        self.used: set[str] = set()
+
+    def key(self, k: str) -> str:
+        return f"{self.prefix}.{k}" if self.prefix else k
+
+    def fail(self, k: str, msg: str):
+        raise ScenarioError(f"{self.source}: {self.key(k)}: {msg}")
+
+    def get(self, k: str, default=..., kind=None):
+        self.used.add(k)
+        if k not in self.data:
+            if default is ...:
+                self.fail(k, "missing (required)")
+            return default
+        v = self.data[k]
+        if kind is float:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                self.fail(k, f"must be a finite number, got {v!r}")
+            return float(v)
+        if kind is int:
+            if isinstance(v, bool) or not isinstance(v, int):
+                self.fail(k, f"must be an integer, got {v!r}")
+            return v
+        if kind is str and not isinstance(v, str):
+            self.fail(k, f"must be a string, got {v!r}")
+        return v
+
+    def sub(self, k: str, required=True) -> "_Table | None":
+        self.used.add(k)
+        if k not in self.data:
+            if required:
+                self.fail(k, "missing table (required)")
+            return None
+        return _Table(self.data[k], self.key(k), self.source)
+
+    def done(self):
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            self.fail(extra[0], "unknown key")
+
+    def array(self, k: str, default=...):
+        v = self.get(k, default)
+        if v is default and default is not ...:
+            return v
+        try:
+            arr = np.array(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            self.fail(k, "must be a number or a (nested) list of numbers")
+        if not np.all(np.isfinite(arr)):
+            self.fail(k, "must be finite")
+        return arr
+
+    def per_agent(self, k: str, N: int, n: int | None, default=...):
+        """A value broadcast to (N,) if n is None else (N, n)."""
+        arr = self.array(k, default)
+        if arr is None:
+            return None
+        if n is None:
+            if arr.ndim == 0:
+                return np.full(N, float(arr))
+            if arr.shape == (N,):
+                return arr
+            self.fail(k, f"give one number or a list of {N} (one per agent), got shape {arr.shape}")
+        if arr.ndim == 0:
+            return np.full((N, n), float(arr))
+        if arr.shape == (n,):
+            return np.tile(arr, (N, 1))
+        if arr.shape == (N, n):
+            return arr
+        self.fail(k, f"give one number, a list of {n} (one per step) or {N} lists of {n} (per agent), "
+                     f"got shape {arr.shape}")
+
+
+SAFE = {name: getattr(np, name) for name in ("sin", "cos", "tan", "tanh", "exp", "sqrt", "abs", "arctan", "pi")}
+
+
+def _expression_fn(exprs: list[str], n: int, key: str, source: str):
+    """Per-state expressions in t and x1..xn, vectorised over agents."""
+    codes = []
+    for k, e in enumerate(exprs):
+        if not isinstance(e, str):
+            raise ScenarioError(f"{source}: {key}[{k}]: must be a string expression, got {e!r}")
+        try:
+            codes.append(compile(e, f"{key}[{k}]", "eval"))
+        except SyntaxError as exc:
+            raise ScenarioError(f"{source}: {key}[{k}]: invalid expression {e!r}: {exc.msg}") from None
+        names = set(codes[-1].co_names) - set(SAFE) - {"t"} - {f"x{i + 1}" for i in range(n)}
+        if names:
+            raise ScenarioError(f"{source}: {key}[{k}]: unknown names {sorted(names)}; allowed: t, x1..x{n}, "
+                                f"{', '.join(sorted(SAFE))}")
+
+    def fn(t, x):
+        env = dict(SAFE, t=t, **{f"x{i + 1}": x[:, i] for i in range(n)})
+        out = np.zeros_like(x)
+        for k, code in enumerate(codes):
+            out[:, k] = eval(code, {"__builtins__": {}}, env)  # noqa: S307 - names checked above
+        return out
+
+    return fn
+
+
+def parse(data: dict, source: str) -> Scenario:
+    top = _Table(data, "", source)
+    name = top.get("name", kind=str)
+    description = top.get("description", "", kind=str)
+
+    g = top.sub("graph")
+    try:
+        graph = Graph(g.get("adjacency"), g.get("pinning"))
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"{source}: graph: {exc}") from None
+    g.done()
+    N = graph.n_agents
+
+    sim = top.sub("simulation")
+    duration = sim.get("duration", kind=float)
+    dt = sim.get("dt", kind=float)
+    substeps = sim.get("substeps", 1, kind=int)
+    if duration <= 0:
+        sim.fail("duration", "must be > 0")
+    if dt <= 0 or dt > duration:
+        sim.fail("dt", f"must lie in (0, duration], got {dt}")
+    if substeps < 1:
+        sim.fail("substeps", "must be >= 1")
+    sim.done()
+
+    r = top.sub("reference")
+    reference = Reference(r.get("offset", 0.0, kind=float), r.get("amplitude", 0.0, kind=float),
+                          r.get("omega", 0.0, kind=float), r.get("phase", 0.0, kind=float))
+    r.done()
+
+    c = top.sub("controller")
+    n = c.get("order", kind=int)
+    if not 1 <= n <= 4:
+        c.fail("order", "must be in 1..4")
+    powers = c.get("powers", [3] * (n - 1))
+    if not isinstance(powers, list) or len(powers) != n - 1 or not all(isinstance(p, int) and p >= 1 and p % 2 for p in powers):
+        c.fail("powers", f"must list {n - 1} positive odd integers (p_1..p_{{n-1}})")
+    gains = {k: c.per_agent(k, N, n) for k in ("c",)}
+    per_step = {k: c.per_agent(k, N, n, default) for k, default in
+                (("gamma", 1.0), ("chi", 0.01), ("eta", 1.0), ("eps_bar", 0.01), ("lambda0", 0.0))}
+    gamma_nb = c.per_agent("gamma_nb", N, n, None)
+    m = c.per_agent("m", N, None)
+    p = c.per_agent("p", N, None)
+    kappa = c.get("kappa", 0.01, kind=float)
+    root_mode = c.get("root_mode", "exact", kind=str)
+    root_eps = c.get("root_eps", 1e-3, kind=float)
+    phi_max = c.get("phi_max", 10.0, kind=float)
+    if phi_max < 0:
+        c.fail("phi_max", "must be >= 0 (0: no cap)")
+    if root_mode not in ("smooth", "exact"):
+        c.fail("root_mode", f"must be 'smooth' or 'exact', got {root_mode!r}")
+    fz = c.sub("fuzzy", required=False)
+    fls = [None] * n
+    theta0 = [0.0] * n
+    if fz is not None:
+        steps = fz.get("steps")
+        if not isinstance(steps, list) or not all(isinstance(s, int) and 1 <= s <= n for s in steps):
+            fz.fail("steps", f"must list steps in 1..{n} that carry a fuzzy basis")
+        centres = fz.array("centres")
+        if centres.ndim != 1 or centres.size < 1:
+            fz.fail("centres", "must be a non-empty list of rule centres")
+        sigma = fz.get("sigma", kind=float)
+        if sigma <= 0:
+            fz.fail("sigma", "must be > 0")
+        t0 = fz.get("theta0", 0.0, kind=float)
+        for s in steps:
+            try:
+                fls[s - 1] = FuzzyBasis.grid(centres, sigma, s)
+            except ValueError as exc:
+                fz.fail("centres", str(exc))
+            theta0[s - 1] = t0
+        fz.done()
+    c.done()
+
+    qt = top.sub("quantizer")
+    qspec = dict(kind=qt.get("kind", "hysteresis", kind=str), u_min=qt.get("u_min", kind=float),
+                 delta=qt.get("delta", kind=float), reading=qt.get("reading", "relay", kind=str))
+    if qspec["kind"] not in ("hysteresis", "log", "none"):
+        qt.fail("kind", f"must be hysteresis, log or none, got {qspec['kind']!r}")
+    if qspec["reading"] not in ("relay", "literal"):
+        qt.fail("reading", f"must be relay or literal, got {qspec['reading']!r}")
+    if not (qspec["u_min"] > 0):
+        qt.fail("u_min", "must be > 0")
+    if not (0 < qspec["delta"] < 1):
+        qt.fail("delta", "must lie in (0, 1)")
+    qt.done()
+
+    pl = top.sub("plant")
+    model = pl.get("model", kind=str)
+    x0 = pl.per_agent("initial_state", N, n)
+    if model in ExamplePlant.KINDS:
+        plant = ExamplePlant(model, N, pl.get("disturbance_amplitude", 0.0, kind=float),
+                             pl.get("disturbance_omega", 0.0, kind=float))
+        if plant.order != n:
+            pl.fail("model", f"{model} has order {plant.order} but controller.order is {n}")
+    elif model == "strict-feedback":
+        f_expr = pl.get("f", ["0"] * n)
+        d_expr = pl.get("d", ["0"] * n)
+        for key, ex in (("f", f_expr), ("d", d_expr)):
+            if not isinstance(ex, list) or len(ex) != n:
+                pl.fail(key, f"must list {n} expressions, one per state")
+        plant = StrictFeedbackPlant(n, powers, _expression_fn(f_expr, n, pl.key("f"), source),
+                                    _expression_fn(d_expr, n, pl.key("d"), source))
+    else:
+        pl.fail("model", f"must be example1, example2 or strict-feedback, got {model!r}")
+    pl.done()
+
+    paper = top.get("paper", {})
+    if not isinstance(paper, dict):
+        top.fail("paper", "must be a table")
+    top.done()
+
+    configs = []
+    for i in range(N):
+        cfg = AgentConfig(order=n, c=gains["c"][i], m=float(m[i]), p=float(p[i]), powers=list(powers),
+                          gamma=per_step["gamma"][i], gamma_nb=None if gamma_nb is None else gamma_nb[i],
+                          chi=per_step["chi"][i], eta=per_step["eta"][i], eps_bar=per_step["eps_bar"][i],
+                          kappa=kappa, fls=fls, theta0=theta0, lambda0=per_step["lambda0"][i],
+                          root_mode=root_mode, root_eps=root_eps, phi_max=phi_max, quantizer=QuantizerSpec(**qspec))
+        configs.append(cfg)
+    return Scenario(name, description, graph, configs, plant, reference, x0, duration, dt, substeps, paper, source)
