@@ -57,6 +57,8 @@ ffibuilder.set_source(
     '#include "pyfc/fc.h"\n',
     sources=sorted(os.path.join("c_core", "src", f) for f in os.listdir(SRC) if f.endswith(".c")),
     include_dirs=[INCLUDE],
+    # rebuild every object when a header changes (setuptools tracks only the .c files)
+    depends=sorted(os.path.join(d, f) for d in (os.path.join(INCLUDE, "pyfc"), SRC) for f in os.listdir(d) if f.endswith(".h")),
     extra_compile_args=["-O2"],
     libraries=["m"],
 )

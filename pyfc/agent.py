@@ -127,7 +127,10 @@ def _fill_config(cfg: AgentConfig, n_slots: int):
             raise ValueError(f"fls[{q}] (step {q + 1}) must have {q + 1} inputs, got {basis.n_inputs}")
         c.has_fls[q] = 1
         c.fls[q] = basis._c_struct[0]
-        t0 = np.broadcast_to(real_array(theta0[q], f"theta0[{q}]"), (basis.n_rules,))
+        t0 = real_array(theta0[q], f"theta0[{q}]")
+        if t0.ndim != 0 and t0.shape != (basis.n_rules,):
+            raise ValueError(f"theta0[{q}] must be a number or {basis.n_rules} values (one per rule), got shape {t0.shape}")
+        t0 = np.broadcast_to(t0, (basis.n_rules,))
         for w in range(basis.n_rules):
             c.theta0[q][w] = t0[w]
     return c

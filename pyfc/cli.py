@@ -131,6 +131,9 @@ def main(argv=None) -> int:
     except (ValueError, TypeError) as exc:
         print(f"pyfc: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"pyfc: error: {exc}", file=sys.stderr)
+        return 2
     except ImportError as exc:
         print(f"pyfc: error: {exc} (install the plot extra: pip install 'pyfc[plot]')", file=sys.stderr)
         return 2

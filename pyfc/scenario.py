@@ -183,6 +183,32 @@ def _expression_fn(exprs: list[str], n: int, key: str, source: str):
     return fn
 
 
+# the C core's verdict on an agent, mapped back to the scenario key it came from
+_STATUS_KEY = {
+    "FC_E_AGENT_POWER": "powers", "FC_E_AGENT_C": "c", "FC_E_AGENT_M": "m", "FC_E_AGENT_P": "p",
+    "FC_E_AGENT_GAMMA": "gamma", "FC_E_AGENT_CHI": "chi", "FC_E_AGENT_ETA": "eta",
+    "FC_E_AGENT_EPS_BAR": "eps_bar", "FC_E_AGENT_KAPPA": "kappa", "FC_E_AGENT_DELTA": "delta",
+    "FC_E_AGENT_ROOT_EPS": "root_eps", "FC_E_AGENT_PHI_MAX": "phi_max", "FC_E_AGENT_LAMBDA0": "lambda0",
+    "FC_E_AGENT_THETA0": "fuzzy.theta0", "FC_E_AGENT_SLOTS": "order",
+}
+
+
+def _check_agent(cfg: AgentConfig, n_slots: int, i: int, table: "_Table", source: str) -> None:
+    from ._core import ffi, lib
+    from ._status import message, name
+    from .agent import _fill_config
+
+    try:
+        c = _fill_config(cfg, n_slots)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"{source}: controller (agent {i + 1}): {exc}") from None
+    st = lib.fc_agent_init(ffi.new("fc_agent *"), c)
+    if st != lib.FC_OK:
+        key = _STATUS_KEY.get(name(st))
+        where = table.key(key) if key else "quantizer" if name(st).startswith("FC_E_QUANT") else "controller"
+        raise ScenarioError(f"{source}: {where} (agent {i + 1}): {message(st)}")
+
+
 def parse(data: dict, source: str) -> Scenario:
     top = _Table(data, "", source)
     name = top.get("name", kind=str)
@@ -218,7 +244,8 @@ def parse(data: dict, source: str) -> Scenario:
     if not 1 <= n <= 4:
         c.fail("order", "must be in 1..4")
     powers = c.get("powers", [3] * (n - 1))
-    if not isinstance(powers, list) or len(powers) != n - 1 or not all(isinstance(p, int) and p >= 1 and p % 2 for p in powers):
+    if not isinstance(powers, list) or len(powers) != n - 1 or not all(
+            isinstance(p, int) and not isinstance(p, bool) and 1 <= p <= 9 and p % 2 for p in powers):
         c.fail("powers", f"must list {n - 1} positive odd integers (p_1..p_{{n-1}})")
     gains = {k: c.per_agent(k, N, n) for k in ("c",)}
     per_step = {k: c.per_agent(k, N, n, default) for k, default in
@@ -293,6 +320,9 @@ def parse(data: dict, source: str) -> Scenario:
     paper = top.get("paper", {})
     if not isinstance(paper, dict):
         top.fail("paper", "must be a table")
+    for k, v in paper.items():
+        if not (isinstance(v, list) and len(v) == N and all(isinstance(j, int) and not isinstance(j, bool) for j in v)):
+            raise ScenarioError(f"{source}: paper.{k}: must list {N} integers (one jump count per agent)")
     top.done()
 
     configs = []
@@ -302,5 +332,6 @@ def parse(data: dict, source: str) -> Scenario:
                           chi=per_step["chi"][i], eta=per_step["eta"][i], eps_bar=per_step["eps_bar"][i],
                           kappa=kappa, fls=fls, theta0=theta0, lambda0=per_step["lambda0"][i],
                           root_mode=root_mode, root_eps=root_eps, phi_max=phi_max, quantizer=QuantizerSpec(**qspec))
+        _check_agent(cfg, len(graph.neighbours(i)), i, c, source)
         configs.append(cfg)
     return Scenario(name, description, graph, configs, plant, reference, x0, duration, dt, substeps, paper, source)

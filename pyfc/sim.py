@@ -94,6 +94,8 @@ def simulate(sc: Scenario, quantizer: str | None = None, duration: float | None 
     if not (dt > 0) or not (duration > 0):
         raise ValueError("duration and dt must be > 0")
     steps = int(round(duration / dt))
+    if steps < 1:
+        raise ValueError(f"duration ({duration} s) must be at least one control period dt ({dt} s)")
     N, n = sc.n_agents, sc.order
     ctrl = Controllers(sc.configs, sc.graph)
     M = max(ctrl.n_rules, 1)

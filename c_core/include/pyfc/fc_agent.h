@@ -17,9 +17,6 @@
 #include "fc_quantizer.h"
 #include "fc_status.h"
 
-/* Largest odd power p_{i,k} accepted. */
-#define FC_MAX_POWER 9
-
 typedef enum { FC_ROOT_EXACT = 0, FC_ROOT_SMOOTH = 1 } fc_root_mode;
 
 typedef struct {

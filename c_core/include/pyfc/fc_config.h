@@ -23,6 +23,10 @@ typedef double fc_real;
 #ifndef FC_MAX_ORDER
 #define FC_MAX_ORDER 4
 #endif
+/* Largest odd power p_{i,k} of the strict-feedback chain. */
+#ifndef FC_MAX_POWER
+#define FC_MAX_POWER 9
+#endif
 /* Most neighbours one agent may have. */
 #ifndef FC_MAX_NEIGHBOURS
 #define FC_MAX_NEIGHBOURS 8
@@ -42,6 +46,9 @@ typedef double fc_real;
 
 #if FC_MAX_ORDER < 1 || FC_MAX_ORDER > 4
 #error "FC_MAX_ORDER must be in 1..4 (the exact derivatives use jets of degree <= 3)"
+#endif
+#if FC_MAX_POWER < 1 || FC_MAX_POWER > 15 || FC_MAX_POWER % 2 == 0
+#error "FC_MAX_POWER must be odd, in 1..15"
 #endif
 #if FC_MAX_NEIGHBOURS < 1 || FC_MAX_NEIGHBOURS > 64
 #error "FC_MAX_NEIGHBOURS must be in 1..64"
