@@ -126,9 +126,11 @@ def test_power_message_states_the_bound():
         Agent(config(powers=[11]), 1)
 
 
-def test_largest_power_and_root_eps_only_checked_when_smooth():
+def test_boundaries_that_are_allowed_and_root_eps_always_checked():
     Agent(config(powers=[lib.FC_MAX_POWER]), 1)
-    Agent(config(root_mode="exact", root_eps=0.0), 1)  # root_eps is unused by the exact root
+    # root_eps also serves the exact root, at alphabar = 0 exactly (docs/controller.md)
+    with pytest.raises(ValueError, match="root_eps"):
+        Agent(config(root_mode="exact", root_eps=0.0), 1)
     Agent(config(root_mode="smooth", root_eps=1e-3), 1)
     Agent(config(eps_bar=0.0, phi_max=0.0), 1)  # the boundaries that are allowed
     Agent(config(delta=0.1), 1)  # equal to the quantizer's

@@ -60,7 +60,7 @@ static fc_status validate(const fc_agent_config *c)
         return FC_E_AGENT_DELTA;
     if (c->root_mode != FC_ROOT_EXACT && c->root_mode != FC_ROOT_SMOOTH)
         return FC_E_AGENT_ROOT_MODE;
-    if (c->root_mode == FC_ROOT_SMOOTH && !finite_pos(c->root_eps))
+    if (!finite_pos(c->root_eps)) /* also the exact root's fallback at alphabar = 0 */
         return FC_E_AGENT_ROOT_EPS;
     if (!FC_IS_FINITE(c->phi_max) || c->phi_max < FC_R(0))
         return FC_E_AGENT_PHI_MAX;
@@ -194,20 +194,21 @@ size_t fc_agent_workspace_size(const fc_agent *a)
 
 /* g^(k)(w) for k = 0..3 of the root in w = z / 2^(p-1), times the chain
  * factor (1/2^(p-1))^k, so that dk are derivatives with respect to z. */
-static fc_status root_derivs(const fc_agent_config *c, int p, fc_real z, fc_real dk[4])
+static void root_derivs(const fc_agent_config *c, int p, fc_real z, fc_real dk[4])
 {
     if (p == 1) {
         dk[0] = z;
         dk[1] = FC_R(1);
         dk[2] = dk[3] = FC_R(0);
-        return FC_OK;
+        return;
     }
     const fc_real g = FC_R(1) / (fc_real)(1L << (p - 1));
     const fc_real w = z * g;
     const fc_real b = FC_R(1) / (fc_real)p;
-    if (c->root_mode == FC_ROOT_EXACT) {
-        if (w == FC_R(0))
-            return FC_E_SINGULAR;
+    /* The exact root's slope is infinite at w = 0 exactly (an agent with no
+     * information at all: no live neighbour and not pinned). There, and only
+     * there, take the smoothed root's value (also 0) and finite derivatives. */
+    if (c->root_mode == FC_ROOT_EXACT && w != FC_R(0)) {
         const fc_real aw = FC_FABS(w), sg = (w > FC_R(0)) ? FC_R(1) : FC_R(-1);
         const fc_real A = (p == 3) ? FC_CBRT(aw) : FC_POW(aw, b); /* |w|^(1/p) */
         const fc_real i1 = FC_R(1) / aw;
@@ -215,7 +216,7 @@ static fc_status root_derivs(const fc_agent_config *c, int p, fc_real z, fc_real
         dk[1] = g * b * A * i1;
         dk[2] = g * g * b * (b - FC_R(1)) * sg * A * i1 * i1;
         dk[3] = g * g * g * b * (b - FC_R(1)) * (b - FC_R(2)) * A * i1 * i1 * i1;
-        return FC_OK;
+        return;
     }
     /* smooth: w (w^2 + eps^2)^e, e = (1 - p) / (2p) */
     const fc_real e = (FC_R(1) - (fc_real)p) / (FC_R(2) * (fc_real)p);
@@ -228,7 +229,6 @@ static fc_status root_derivs(const fc_agent_config *c, int p, fc_real z, fc_real
     dk[2] = g * g * FC_R(2) * e * w * P * ir * ir * B2;
     dk[3] = g * g * g * FC_R(2) * e * P * ir * ir * ir *
             ((r + FC_R(2) * (e - FC_R(2)) * w2) * B2 + (FC_R(4) * e + FC_R(2)) * w2 * r);
-    return FC_OK;
 }
 
 /* ------------------------------------------------------------- jet pieces */
@@ -331,8 +331,12 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
                         const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real *work,
                         size_t work_len, fc_agent_output *out)
 {
-    if (!a || !x || !out || !work || (a->cfg.n_slots > 0 && (!x_nb || !a_nb)) ||
-        (mu > FC_R(0) && !yr))
+    if (!a || !x || !out || !work)
+        return FC_E_NULL;
+    if (a->cfg.order < 1 || a->cfg.order > FC_MAX_ORDER || a->cfg.n_slots < 0 ||
+        a->cfg.n_slots > FC_MAX_NEIGHBOURS || a->jet_stride < 1)
+        return FC_E_AGENT_ORDER; /* never initialised, or a failed init */
+    if ((a->cfg.n_slots > 0 && (!x_nb || !a_nb)) || (mu > FC_R(0) && !yr))
         return FC_E_NULL;
     if (work_len < fc_agent_workspace_size(a))
         return FC_E_WORKSPACE;
@@ -451,9 +455,7 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
         o.abar[0] = AB[0];
         o.lambda_dot[0] = J(&w, G_LAMDOT, 0)[0];
         if (n >= 2) {
-            st = root_derivs(c, c->power[0], AB[0], dk);
-            if (st != FC_OK)
-                return st;
+            root_derivs(c, c->power[0], AB[0], dk);
             fc_jet_compose(ALPHA, AB, dk, V, d);
             o.alpha[0] = ALPHA[0];
         }
@@ -615,9 +617,7 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
         o.abar[s] = AB[0];
         o.lambda_dot[s] = J(&w, G_LAMDOT, s)[0];
         if (s < n - 1) {
-            st = root_derivs(c, c->power[s], AB[0], dk);
-            if (st != FC_OK)
-                return st;
+            root_derivs(c, c->power[s], AB[0], dk);
             fc_jet_compose(ALPHA, AB, dk, V, d);
             o.alpha[s] = ALPHA[0];
         }

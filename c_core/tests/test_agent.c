@@ -35,6 +35,7 @@ static void example1_config(fc_agent_config *c, int i)
     c->kappa = R(0.01);
     c->delta = R(0.1);
     c->root_mode = FC_ROOT_EXACT;
+    c->root_eps = R(1e-3);
     c->phi_max = R(10);
     fc_real centres[5 * 2], sigmas[5 * 2];
     for (int w = 0; w < 5; w++)
@@ -62,7 +63,7 @@ static void test_init_rejects_each_bad_parameter(void)
         example1_config(&c, 0);                                                                    \
         stmt;                                                                                      \
         CHECKF(fc_agent_init(&a, &c) == (code), "%s -> %s", #stmt,                                \
-               fc_status_name(fc_agent_init(&a, &c)));                                             \
+               fc_status_name((int)fc_agent_init(&a, &c)));                                        \
     } while (0)
     BAD(c.order = 0, FC_E_AGENT_ORDER);
     BAD(c.order = FC_MAX_ORDER + 1, FC_E_AGENT_ORDER);
@@ -82,6 +83,7 @@ static void test_init_rejects_each_bad_parameter(void)
     BAD(c.delta = R(0.05), FC_E_AGENT_DELTA); /* below the quantizer's delta */
     BAD(c.root_mode = 7, FC_E_AGENT_ROOT_MODE);
     BAD((c.root_mode = FC_ROOT_SMOOTH, c.root_eps = R(0)), FC_E_AGENT_ROOT_EPS);
+    BAD(c.root_eps = R(-1), FC_E_AGENT_ROOT_EPS); /* the exact root's fallback at alphabar = 0 */
     BAD(c.phi_max = R(-1), FC_E_AGENT_PHI_MAX);
     BAD(c.fls[1].n_inputs = 1, FC_E_AGENT_FLS);
     BAD(c.theta0[1][2] = (fc_real)NAN, FC_E_AGENT_THETA0);
@@ -89,6 +91,13 @@ static void test_init_rejects_each_bad_parameter(void)
     BAD(c.quantizer.rho = R(1), FC_E_QUANT_RHO);
 #undef BAD
     CHECK(fc_agent_init(NULL, &c) == FC_E_NULL);
+    {
+        fc_agent blank;
+        fc_agent_output o;
+        const fc_real x[2] = {R(0), R(0)};
+        memset(&blank, 0, sizeof blank);
+        CHECK(fc_agent_eval(&blank, x, NULL, NULL, R(0), NULL, work, 1, &o) == FC_E_AGENT_ORDER);
+    }
     example1_config(&c, 0);
     CHECK(fc_agent_init(&a, &c) == FC_OK);
 }

@@ -40,7 +40,7 @@
     X(FC_E_AGENT_KAPPA, "agent kappa must be finite and > 0")                          \
     X(FC_E_AGENT_DELTA, "agent delta must be finite, lie in [0, 1) and be >= the quantizer's delta")                \
     X(FC_E_AGENT_ROOT_MODE, "agent root_mode must be FC_ROOT_EXACT or FC_ROOT_SMOOTH")  \
-    X(FC_E_AGENT_ROOT_EPS, "agent root_eps must be finite and > 0 for FC_ROOT_SMOOTH")  \
+    X(FC_E_AGENT_ROOT_EPS, "agent root_eps must be finite and > 0 (the smoothed root, and the exact root at alphabar = 0)")  \
     X(FC_E_AGENT_PHI_MAX, "agent phi_max must be finite and >= 0 (0: no cap)")         \
     X(FC_E_AGENT_FLS, "agent fuzzy basis of step q must have q inputs and 1.." FC_XSTR(FC_MAX_RULES) " rules") \
     X(FC_E_AGENT_THETA0, "agent theta0 must be finite")                                \
@@ -49,7 +49,6 @@
     X(FC_E_AGENT_MU, "pinning gain mu must be finite and >= 0")                        \
     X(FC_E_AGENT_DT, "dt must be finite and > 0")                                      \
     X(FC_E_WORKSPACE, "workspace smaller than fc_agent_workspace_size()")              \
-    X(FC_E_SINGULAR, "exact odd root met alphabar = 0, where its derivative is infinite: use FC_ROOT_SMOOTH") \
     X(FC_E_NONFINITE_RESULT, "the step produced a non-finite value (the loop has diverged); state unchanged") \
     X(FC_E_PLANT_KIND, "plant kind must be FC_PLANT_EXAMPLE1 or FC_PLANT_EXAMPLE2")   \
     X(FC_E_PLANT_PARAM, "plant: n_agents >= 1, substeps >= 1, finite dt > 0 and finite t, A, w") \
