@@ -44,7 +44,7 @@ def cdef_source() -> str:
     ).stdout
     defines = []
     for line in expanded.splitlines():
-        m = re.fullmatch(r'"(FC_[A-Z0-9_]+)" \(*\s*(\d+)\s*\)*', line.strip())
+        m = re.fullmatch(r'"(FC_[A-Z0-9_]+)" \(*\s*(0[xX][0-9A-Fa-f]+|\d+)[uU]?\s*\)*', line.strip())
         if m:
             defines.append(f"#define {m.group(1)} {m.group(2)}")
     return decls + "\n" + "\n".join(defines) + "\n"

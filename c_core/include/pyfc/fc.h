@@ -8,5 +8,6 @@
 #include "fc_quantizer.h"
 #include "fc_agent.h"
 #include "fc_plant.h"
+#include "fc_can.h"
 
 #endif /* PYFC_FC_H */

@@ -52,6 +52,14 @@
     X(FC_E_NONFINITE_RESULT, "the step produced a non-finite value (the loop has diverged); state unchanged") \
     X(FC_E_PLANT_KIND, "plant kind must be FC_PLANT_EXAMPLE1 or FC_PLANT_EXAMPLE2")   \
     X(FC_E_PLANT_PARAM, "plant: n_agents >= 1, substeps >= 1, finite dt > 0 and finite t, A, w") \
+    X(FC_E_CAN_LSB, "CAN codec: state_lsb and reference_lsb must be finite and > 0")   \
+    X(FC_E_CAN_VALUES, "CAN frame: 1..3 values per frame")                             \
+    X(FC_E_CAN_PART, "CAN frame: part must be 0 or 1")                                 \
+    X(FC_E_CAN_AGENT, "CAN state frame: agent must be in 1..113 (FC_CAN_MAX_AGENT)")                      \
+    X(FC_E_CAN_RANGE, "CAN frame: a value exceeds the int16 range of its lsb (no frame sent)") \
+    X(FC_E_CAN_ID, "CAN frame: the ID is not part of the pyfc protocol")               \
+    X(FC_E_CAN_DLC, "CAN frame: wrong data length for its ID")                         \
+    X(FC_E_CAN_CRC, "CAN frame: CRC mismatch (corrupted payload or wrong ID)")         \
     X(FC_E_NETWORK, "network: agents must share one order, slots <= max_slots, neighbour indices in range and not self")
 
 #define FC_STATUS_ENUM_ITEM(name, msg) name,

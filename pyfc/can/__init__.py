@@ -1,0 +1,1 @@
+"""Agents over CAN: the protocol's codec (C), links, faults, transports, SIL."""
