@@ -23,6 +23,58 @@ def _positive(text: str) -> float:
     return v
 
 
+def _agent_time(text: str, n: int, what: str) -> tuple:
+    parts = text.split(":")
+    if len(parts) != n:
+        raise argparse.ArgumentTypeError(f"{what}: expected {n} fields separated by ':', got {text!r}")
+    try:
+        return (int(parts[0]),) + tuple(float(p) for p in parts[1:])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what}: agent must be an integer and times numbers, got {text!r}") from None
+
+
+def _probability(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text}")
+    return v
+
+
+def _faults(args):
+    from .can.faults import Faults
+    return Faults(loss=args.loss, delay_ticks=args.delay, duplicate=args.duplicate, corrupt=args.corrupt,
+                  silent=[tuple(s) for s in args.silent], restart=[tuple(r) for r in args.restart],
+                  seed=args.seed).validate()
+
+
+def _link(args):
+    from .can.node import LinkConfig
+    return LinkConfig(state_lsb=args.state_lsb, reference_lsb=args.reference_lsb, timeout=args.timeout,
+                      event_threshold=args.event_threshold, event_max_interval=args.event_max_interval,
+                      bitrate=args.bitrate)
+
+
+def _bus_report(sc, dt: float, bitrate: float, stats: dict | None) -> dict:
+    """The bus model's load for this scenario, plus frame statistics when frames were sent."""
+    from .can import busload
+
+    rep = busload.load(sc.n_agents, sc.order, dt, bitrate)
+    if stats is not None:
+        rep["frames"] = stats
+    return rep
+
+
+def _bus_line(rep: dict) -> str:
+    line = (f"bus: {rep['frames_per_s']:.0f} frames/s, {rep['bits_per_s'] / 1000:.1f} kbit/s worst case, "
+            f"{rep['load_percent']:.1f} % of {rep['bitrate'] / 1e6:g} Mbit/s")
+    if not rep["fits"]:
+        line += "  WARNING: this scenario does not fit on the bus at this bitrate"
+    return line
+
+
 def _table(m: dict) -> str:
     lines = [f"scenario {m['scenario']}  quantizer {m['quantizer']}  dt {m['dt']}  steps {m['steps']}"
              f"  bounded {'yes' if m['bounded'] else 'NO'}",
@@ -39,7 +91,7 @@ def _save(result: Result, path: str) -> None:
                         lam=result.lam, yr=result.yr)
 
 
-def _run_one(sc, args, quantizer=None) -> Result:
+def _run_one(sc, args, quantizer=None) -> Result:  # the direct path
     steps = int(round((args.duration or sc.duration) / (args.dt or sc.dt)))
     bar = Progress(steps)
     try:
@@ -50,8 +102,26 @@ def _run_one(sc, args, quantizer=None) -> Result:
 
 def cmd_run(args) -> int:
     sc = scenario_mod.load(args.scenario)
-    result = _run_one(sc, args, args.quantizer)
+    if args.quantizer:
+        sc = sc.with_quantizer(args.quantizer)
+    dt = args.dt or sc.dt
+    stats = None
+    if args.bus == "virtual":
+        from .can.inprocess import run_virtual
+        steps = int(round((args.duration or sc.duration) / dt))
+        if steps < 1:
+            raise ValueError(f"duration must be at least one control period dt ({dt} s)")
+        bar = Progress(steps)
+        try:
+            result, stats = run_virtual(sc, steps, dt, _link(args), _faults(args), progress=bar)
+        finally:
+            bar.close()
+    else:
+        if _faults(args).active or args.event_threshold:
+            raise ValueError("faults and event-triggered sending need frames: use --bus virtual (or pyfc sil)")
+        result = _run_one(sc, args)
     m = result.metrics()
+    m["bus"] = _bus_report(sc, dt, args.bitrate, stats)
     if result.failure:
         m["failure"] = result.failure
     if args.out:
@@ -59,7 +129,13 @@ def cmd_run(args) -> int:
     if args.plot:
         from .plot import plot_run
         plot_run(result, args.plot)
-    print(json.dumps(m) if args.json else _table(m) + (f"\nstopped early: {result.failure}" if result.failure else ""))
+    if args.json:
+        print(json.dumps(m))
+    else:
+        print(_table(m) + (f"\nstopped early: {result.failure}" if result.failure else ""))
+        print(_bus_line(m["bus"]))
+    if not m["bus"]["fits"]:
+        print("pyfc: warning: the scenario's frames exceed the bus capacity at this bitrate", file=sys.stderr)
     return 0 if result.bounded else 3
 
 
@@ -90,6 +166,33 @@ def cmd_compare(args) -> int:
     return 0 if all(r["bounded"] for r in rows.values()) else 3
 
 
+def cmd_sil(args) -> int:
+    from .can.sil import run_sil
+
+    sc = scenario_mod.load(args.scenario)
+    steps = int(round((args.duration or sc.duration) / (args.dt or sc.dt)))
+    bar = Progress(steps)
+    try:
+        result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, _link(args),
+                                _faults(args), wait=args.wait, progress=bar)
+    finally:
+        bar.close()
+    m = result.metrics()
+    m["bus"] = _bus_report(sc, args.dt or sc.dt, args.bitrate, stats)
+    if result.failure:
+        m["failure"] = result.failure
+    if args.out:
+        _save(result, args.out)
+    if args.json:
+        print(json.dumps(m))
+    else:
+        print(_table(m) + (f"\nstopped early: {result.failure}" if result.failure else ""))
+        print(_bus_line(m["bus"]))
+        print(f"frames: master sent {stats['master_sent']}, heard {stats['master_received']}; "
+              f"ticks with a missing state: {stats['ticks_with_missing_states']}")
+    return 0 if result.bounded else 3
+
+
 def cmd_scenarios(args) -> int:
     for name in scenario_mod.shipped():
         sc = scenario_mod.load(name)
@@ -108,11 +211,42 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
         sp.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR (needs pyfc[plot])")
 
+    def bus_options(sp):
+        g = sp.add_argument_group("CAN", "the protocol, the bus model, faults and event-triggered sending")
+        g.add_argument("--bitrate", type=_positive, default=1_000_000, help="bit/s for the bus load (default 1e6)")
+        g.add_argument("--state-lsb", type=_positive, default=2.0**-12, help="value of one count of a state signal")
+        g.add_argument("--reference-lsb", type=_positive, default=2.0**-12, help="value of one count of y_r^(k)")
+        g.add_argument("--timeout", type=_positive, default=0.1, help="s before a silent neighbour is lost")
+        g.add_argument("--loss", type=_probability, default=0.0, help="probability that a frame is dropped")
+        g.add_argument("--delay", type=int, default=0, help="ticks every frame is late")
+        g.add_argument("--duplicate", type=_probability, default=0.0, help="probability that a frame is doubled")
+        g.add_argument("--corrupt", type=_probability, default=0.0, help="probability of one flipped payload bit")
+        g.add_argument("--silent", action="append", default=[], metavar="AGENT:FROM:TO",
+                       type=lambda t: _agent_time(t, 3, "--silent"), help="an agent sends nothing in [FROM, TO) s")
+        g.add_argument("--restart", action="append", default=[], metavar="AGENT:AT",
+                       type=lambda t: _agent_time(t, 2, "--restart"), help="an agent's controller restarts at AT s")
+        g.add_argument("--seed", type=int, default=0, help="seed of the fault draws")
+        g.add_argument("--event-threshold", type=float, default=0.0,
+                       help="send a state only when it moved more than this since the last sent one (0: every tick)")
+        g.add_argument("--event-max-interval", type=_positive, default=0.5, help="s: send at least this often")
+
     r = sub.add_parser("run", help="simulate one scenario and print per-agent metrics")
     common(r)
     r.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
     r.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu, theta, lam, yr")
+    r.add_argument("--bus", choices=("direct", "virtual"), default="direct",
+                   help="direct: exact doubles, no frames (default); virtual: every state through the C codec "
+                        "and python-can's virtual bus")
+    bus_options(r)
     r.set_defaults(func=cmd_run)
+    sil = sub.add_parser("sil", help="lockstep SIL: one process per agent over SocketCAN or UDP multicast")
+    common(sil)
+    sil.add_argument("--bus", required=True, help="socketcan:IF (e.g. socketcan:vcan0) or udp_multicast[:GROUP]")
+    sil.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
+    sil.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu (theta and lam stay in the agents)")
+    sil.add_argument("--wait", type=_positive, default=2.0, help="s to wait for a tick's frames (lockstep)")
+    bus_options(sil)
+    sil.set_defaults(func=cmd_sil)
     c = sub.add_parser("compare", help="run all three quantizers; the paper's Table 1/2 beside ours")
     common(c)
     c.set_defaults(func=cmd_compare)

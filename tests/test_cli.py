@@ -10,7 +10,8 @@ import pytest
 from pyfc.cli import main
 from pyfc.scenario import load, shipped
 
-TOP_KEYS = {"scenario", "quantizer", "dt", "steps", "agents", "total_jumps", "bounded"}
+TOP_KEYS = {"scenario", "quantizer", "dt", "steps", "agents", "total_jumps", "bounded",
+            "bus"}  # the bus model's load (issue 4): frames/s, bits/s, load %
 AGENT_KEYS = {"id", "final_abs_error", "tail_max_abs_error", "jumps", "max_abs_u"}
 
 
@@ -23,8 +24,8 @@ def run_json(capsys, *argv):
     return rc, json.loads(lines[0])
 
 
-def check_schema(m, steps, n_agents=3):
-    assert set(m) == TOP_KEYS
+def check_schema(m, steps, n_agents=3, bus=True):
+    assert set(m) == (TOP_KEYS if bus else TOP_KEYS - {"bus"})
     assert m["steps"] == steps and type(m["steps"]) is int
     assert isinstance(m["bounded"], bool)
     assert len(m["agents"]) == n_agents
@@ -207,7 +208,7 @@ def test_compare_json(capsys):
     assert set(d) == {"scenario", "runs", "paper"}
     assert set(d["runs"]) == {"hysteresis", "log", "none"}
     for q, m in d["runs"].items():
-        check_schema(m, 100)
+        check_schema(m, 100, bus=False)
         assert m["quantizer"] == q
     assert d["paper"]["hysteresis"] == PAPER_TABLE1["hysteresis"]
 

@@ -1,0 +1,166 @@
+"""Lockstep software-in-the-loop: one OS process per agent, a master that sends
+SYNC and the reference each tick and records the run.
+
+Per tick k the master sends SYNC(k) and the reference, then waits (up to
+`wait` seconds) until every agent's state frames of tick k are on the bus.
+Each agent, on SYNC(k), sends its state, waits (up to `wait`) for its
+neighbours' states of tick k and, if pinned, the reference, then steps its
+controller and plant. With no frame lost the result is bit-for-bit the
+in-process `pyfc run --bus virtual`.
+
+    python -m pyfc.can.sil agent CONFIG.json     (started by the master)
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from .. import scenario as scenario_mod
+from .codec import Codec, FrameError, counter_tick, parts
+from .faults import Faults
+from .master import Master, assemble
+from .node import LinkConfig, Node
+from .transport import open_bus, parse
+
+
+def _scenario(cfg: dict):
+    sc = scenario_mod.load(cfg["scenario"])
+    return sc.with_quantizer(cfg["quantizer"]) if cfg.get("quantizer") else sc
+
+
+# ------------------------------------------------------------------ agent side
+def agent_main(path: str) -> int:
+    cfg = json.loads(open(path).read())
+    sc = _scenario(cfg)
+    steps, dt, wait = cfg["steps"], cfg["dt"], cfg["wait"]
+    bus = open_bus(cfg["bus"])
+    node = Node(sc, cfg["index"], bus, LinkConfig(**cfg["link"]), Faults(**cfg["faults"]).validate(), steps, dt)
+    codec = Codec(node.codec.state_lsb, node.codec.reference_lsb)
+    print("ready", flush=True)
+    synced: set[int] = set()
+    failure = None
+    try:
+        for k in range(steps):
+            deadline = None
+            while True:
+                if k in synced and deadline is None:
+                    node.transmit(k)
+                    deadline = time.monotonic() + wait
+                if deadline is not None and (node.has_all(k) or time.monotonic() > deadline):
+                    break
+                m = bus.recv(timeout=0.05 if deadline is not None else 5.0)
+                if m is None:
+                    if deadline is None and time.monotonic() > cfg.get("give_up_at", float("inf")):
+                        raise TimeoutError("no SYNC from the master")
+                    continue
+                try:
+                    d = codec.decode(m)
+                except FrameError:
+                    d = None
+                if d is not None and d.kind == "sync":
+                    synced.add(counter_tick(d.counter, k + 1))
+                node.absorb(m, k)
+            node.step(k)
+    except Exception as exc:  # reported to the master in the record
+        failure = f"agent {node.id} at tick {k}: {exc}"
+    finally:
+        bus.shutdown()
+    np.savez(cfg["out"], X=node.X, U=node.U, QU=node.QU,
+             stats=json.dumps(node.stats()), failure=json.dumps(failure))
+    return 0
+
+
+# ------------------------------------------------------------------ master side
+def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float | None, dt: float | None,
+            link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None):
+    if os.path.exists(scenario):  # a file: the agents run elsewhere
+        scenario = os.path.abspath(scenario)
+    sc = _scenario({"scenario": scenario, "quantizer": quantizer})
+    dt = sc.dt if dt is None else dt
+    steps = int(round((sc.duration if duration is None else duration) / dt))
+    if steps < 1:
+        raise ValueError(f"duration must be at least one control period dt ({dt} s)")
+    if link.event_threshold:
+        raise ValueError("event-triggered sending runs in process: pyfc run --bus virtual --event-threshold X")
+    kind, kw = parse(bus_spec)
+    if kind == "virtual":
+        raise ValueError("the virtual bus lives in one process: use pyfc run --bus virtual")
+    if kind == "udp_multicast" and "@" not in bus_spec:  # a port of our own, so runs do not mix
+        bus_spec = f"udp_multicast:{kw['channel']}@{random.randint(20000, 60000)}"
+    bus = open_bus(bus_spec)
+    work = tempfile.mkdtemp(prefix="pyfc-sil-")
+    procs = []
+    try:
+        for i in range(sc.n_agents):
+            cfg = {"scenario": scenario, "quantizer": quantizer, "index": i, "bus": bus_spec, "steps": steps,
+                   "dt": dt, "wait": wait, "link": dataclasses.asdict(link), "faults": dataclasses.asdict(faults),
+                   "out": os.path.join(work, f"agent{i + 1}.npz")}
+            path = os.path.join(work, f"agent{i + 1}.json")
+            with open(path, "w") as f:
+                json.dump(cfg, f)
+            # run from the work folder: `python -m` puts the cwd first on sys.path, and a
+            # source checkout there would shadow the installed (compiled) package
+            procs.append(subprocess.Popen([sys.executable, "-m", "pyfc.can.sil", "agent", path],
+                                          stdout=subprocess.PIPE, text=True, cwd=work))
+        for p in procs:
+            line = p.stdout.readline().strip()
+            if line != "ready":
+                raise RuntimeError(f"an agent process failed to start (said {line!r})")
+        codec = Codec(link.state_lsb, link.reference_lsb)
+        master = Master(sc, bus, codec)
+        n_parts = parts(sc.order)
+        seen = {"frames": 0, "missing_ticks": 0}
+        every = max(1, steps // 200)
+        for k in range(steps):
+            dead = [i + 1 for i, p in enumerate(procs) if p.poll() is not None]
+            if dead:  # its record says why
+                break
+            master.tick(k, dt)
+            got: set[tuple[int, int]] = set()
+            deadline = time.monotonic() + wait
+            while len(got) < sc.n_agents * n_parts and time.monotonic() < deadline:
+                m = bus.recv(timeout=0.05)
+                if m is None:
+                    continue
+                seen["frames"] += 1
+                try:
+                    d = codec.decode(m)
+                except FrameError:
+                    continue
+                if d.kind == "state" and counter_tick(d.counter, k + 1) == k:
+                    got.add((d.agent, d.part))
+            if len(got) < sc.n_agents * n_parts:
+                seen["missing_ticks"] += 1
+            if progress is not None and k % every == 0:
+                progress(k)
+        for p in procs:
+            p.wait(timeout=60 + 2 * wait)
+        recs = [np.load(os.path.join(work, f"agent{i + 1}.npz")) for i in range(sc.n_agents)]
+        failures = [json.loads(str(r["failure"])) for r in recs]
+        failure = next((f for f in failures if f), None)
+        result = assemble(sc, [r["X"] for r in recs], [r["U"] for r in recs], [r["QU"] for r in recs], steps, dt,
+                          sc.configs[0].quantizer.kind, failure)
+        stats = {"master_sent": master.sent, "master_received": seen["frames"],
+                 "ticks_with_missing_states": seen["missing_ticks"],
+                 "agents": [json.loads(str(r["stats"])) for r in recs]}
+        return result, stats
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        bus.shutdown()
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "agent":
+        sys.exit(agent_main(sys.argv[2]))
+    print("usage: python -m pyfc.can.sil agent CONFIG.json (started by pyfc sil)", file=sys.stderr)
+    sys.exit(2)

@@ -1,0 +1,39 @@
+"""One seam for every transport: a python-can Bus from a short spec.
+
+    virtual[:CHANNEL]            in-process (python-can's virtual bus)
+    socketcan:IF                 SocketCAN, e.g. socketcan:vcan0
+    udp_multicast[:GROUP][@PORT] UDP multicast (several processes or hosts)
+"""
+from __future__ import annotations
+
+import can
+
+DEFAULT_UDP_PORT = 43113
+
+
+def parse(spec: str) -> tuple[str, dict]:
+    kind, _, rest = spec.partition(":")
+    if kind == "virtual":
+        return "virtual", {"channel": rest or "pyfc"}
+    if kind == "socketcan":
+        if not rest:
+            raise ValueError("socketcan needs an interface: --bus socketcan:vcan0")
+        return "socketcan", {"channel": rest}
+    if kind == "udp_multicast":
+        from can.interfaces.udp_multicast import UdpMulticastBus
+
+        group, _, port = rest.partition("@")
+        try:
+            port_n = int(port) if port else DEFAULT_UDP_PORT
+        except ValueError:
+            raise ValueError(f"udp_multicast port must be an integer, got {port!r}") from None
+        return "udp_multicast", {"channel": group or UdpMulticastBus.DEFAULT_GROUP_IPv6, "port": port_n}
+    raise ValueError(f"--bus must be virtual[:CHANNEL], socketcan:IF or udp_multicast[:GROUP][@PORT], got {spec!r}")
+
+
+def open_bus(spec: str) -> can.BusABC:
+    interface, kwargs = parse(spec)
+    try:
+        return can.Bus(interface=interface, **kwargs)
+    except (OSError, can.CanError, ImportError) as exc:
+        raise ValueError(f"cannot open {spec}: {exc}") from None

@@ -1,0 +1,134 @@
+"""Lockstep SIL: one process per agent. With no frame lost, SocketCAN, UDP
+multicast and the in-process virtual bus give bit-for-bit the same run; the
+frames on vcan0 interoperate with can-utils and cantools."""
+import json
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import can
+import numpy as np
+import pytest
+
+from pyfc import scenario
+from pyfc.can.codec import Codec
+from pyfc.can.faults import Faults
+from pyfc.can.inprocess import run_virtual
+from pyfc.can.node import LinkConfig
+from pyfc.can.sil import run_sil
+
+DBC = pathlib.Path(__import__("pyfc.can", fromlist=["x"]).__file__).parent / "pyfc_example1.dbc"
+DURATION, DT = 2.0, 0.01
+
+
+@pytest.fixture(scope="module")
+def virtual_run():
+    sc = scenario.load("example1")
+    return run_virtual(sc, int(DURATION / DT), DT, LinkConfig(), Faults())
+
+
+def assert_identical(a, b):
+    for key in ("x", "u", "qu"):
+        assert getattr(a, key).shape == getattr(b, key).shape
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+
+
+def test_sil_over_udp_multicast_is_bit_identical_to_the_virtual_bus(virtual_run):
+    result, stats = run_sil("example1", "udp_multicast", None, DURATION, None, LinkConfig(), Faults())
+    assert result.failure is None
+    assert stats["ticks_with_missing_states"] == 0
+    assert_identical(result, virtual_run[0])
+
+
+@pytest.mark.vcan
+def test_sil_over_vcan0_is_bit_identical_to_the_virtual_bus(vcan0, virtual_run):
+    result, stats = run_sil("example1", f"socketcan:{vcan0}", None, DURATION, None, LinkConfig(), Faults(), wait=20.0)
+    assert result.failure is None
+    assert stats["ticks_with_missing_states"] == 0
+    assert_identical(result, virtual_run[0])
+    sent = sum(a["tx"]["sent"] for a in stats["agents"])
+    assert sent == 3 * int(DURATION / DT)
+
+
+@pytest.mark.vcan
+def test_cli_sil_json_has_the_run_schema_and_frame_statistics(vcan0, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "pyfc.cli", "sil", "example1", "--bus", f"socketcan:{vcan0}",
+                          "--duration", "0.5", "--json", "--wait", "20"], capture_output=True, text=True, timeout=600,
+                         cwd=tmp_path)  # not the checkout: its pyfc/ has no compiled core
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    assert {"scenario", "quantizer", "dt", "steps", "agents", "total_jumps", "bounded", "bus"} <= set(m)
+    assert m["steps"] == 50 and m["bounded"]
+    assert m["bus"]["frames"]["master_sent"] == 2 * 50  # SYNC + one reference frame per tick
+
+
+def _record(channel: str, path: pathlib.Path, stop: threading.Event):
+    with can.Bus(interface="socketcan", channel=channel) as bus:
+        writer = can.CanutilsLogWriter(str(path), channel=channel)
+        while not stop.is_set():
+            m = bus.recv(timeout=0.1)
+            if m is not None:
+                writer.on_message_received(m)
+        writer.stop()
+
+
+@pytest.mark.vcan
+def test_candump_log_of_a_run_decodes_with_cantools(vcan0, tmp_path):
+    log = tmp_path / "run.log"
+    stop = threading.Event()
+    rec = threading.Thread(target=_record, args=(vcan0, log, stop))
+    rec.start()
+    time.sleep(0.5)
+    try:
+        result, _ = run_sil("example1", f"socketcan:{vcan0}", None, 0.2, None, LinkConfig(), Faults(), wait=20.0)
+    finally:
+        time.sleep(0.5)
+        stop.set()
+        rec.join()
+    assert result.failure is None
+    decoded = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line", str(DBC)],
+                             stdin=log.open(), capture_output=True, text=True, timeout=300)
+    assert decoded.returncode == 0, decoded.stderr
+    lines = decoded.stdout.splitlines()
+    for name in ("SYNC", "REFERENCE_0", "STATE_1_0", "STATE_2_0", "STATE_3_0"):
+        assert sum(name + "(" in line for line in lines) == 20, name
+    # the first state of agent 1 is its initial state (0.6, 0.45), to half an lsb
+    first = next(line for line in lines if "STATE_1_0(" in line)
+    x1, x2 = (float(re.search(rf"{k}: ([-0-9.e]+)", first).group(1)) for k in ("x1", "x2"))
+    lsb = Codec().state_lsb
+    assert abs(x1 - 0.6) <= lsb / 2 and abs(x2 - 0.45) <= lsb / 2
+
+
+@pytest.mark.vcan
+def test_a_frame_sent_with_cansend_reaches_the_agents_decoder(vcan0):
+    if shutil.which("cansend") is None:
+        pytest.skip("cansend not installed (can-utils)")
+    codec = Codec()
+    frame = codec.state(2, [0.5, -0.25], 7)[0]
+    with can.Bus(interface="socketcan", channel=vcan0) as bus:
+        subprocess.run(["cansend", vcan0, f"{frame.arbitration_id:03X}#{frame.data.hex().upper()}"], check=True)
+        got = bus.recv(timeout=10)
+    d = codec.decode(got)
+    assert (d.kind, d.agent, d.counter) == ("state", 2, 7)
+    assert d.values[:2] == (0.5, -0.25)
+
+
+@pytest.mark.vcan
+def test_candump_shows_the_agents_frames(vcan0, tmp_path):
+    if shutil.which("candump") is None:
+        pytest.skip("candump not installed (can-utils)")
+    dump = subprocess.Popen(["candump", "-L", vcan0], stdout=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.5)
+        result, _ = run_sil("example1", f"socketcan:{vcan0}", None, 0.1, None, LinkConfig(), Faults(), wait=20.0)
+        time.sleep(0.5)
+    finally:
+        dump.terminate()
+        text = dump.communicate(timeout=10)[0]
+    assert result.failure is None
+    ids = {line.split()[2].split("#")[0] for line in text.splitlines() if "#" in line}
+    assert {"080", "0F0", "101", "102", "103"} <= ids
