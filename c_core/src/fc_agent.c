@@ -359,7 +359,6 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
     fc_real abar_sum = FC_R(0);
     for (int b = 0; b < B; b++)
         abar_sum += a_nb[b];
-    fc_agent_output o;
 
     /* ---- seeds, at degree D */
     for (int l = 0; l < n; l++) {
@@ -451,13 +450,13 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
         }
         for (int b = 0; b < B; b++)
             fc_jet_zero(JB(&w, G_OMEGAB, b, 0), V, d);
-        o.e[0] = E[0];
-        o.abar[0] = AB[0];
-        o.lambda_dot[0] = J(&w, G_LAMDOT, 0)[0];
+        out->e[0] = E[0];
+        out->abar[0] = AB[0];
+        out->lambda_dot[0] = J(&w, G_LAMDOT, 0)[0];
         if (n >= 2) {
             root_derivs(c, c->power[0], AB[0], dk);
             fc_jet_compose(ALPHA, AB, dk, V, d);
-            o.alpha[0] = ALPHA[0];
+            out->alpha[0] = ALPHA[0];
         }
     }
 
@@ -543,7 +542,7 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
                         add_prod(&w, K, FC_R(1), JCTB(&w, s - 1, b, l), JB(&w, G_OMEGAB, b, l), d);
             }
         }
-        o.known[s - 1] = K[0];
+        out->known[s - 1] = K[0];
         /* C_q: cross terms of the tuning functions */
         for (int l = 0; l + 2 <= s; l++) {
             if (!c->has_fls[l])
@@ -586,7 +585,7 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
         const int pp = c->power[s - 1];
         fc_jet_powi(T3, E, pp - 1, V, d);
         add_prod(&w, AB, -(fc_real)(1L << (pp - 1)), T3, J(&w, G_E, s - 1), d);
-        o.phi[s - 1] = FC_SQRT(PHI2[0]); /* the design's varphi, before any cap */
+        out->phi[s - 1] = FC_SQRT(PHI2[0]); /* the design's varphi, before any cap */
         if (c->phi_max > FC_R(0)) {
             /* varphi_c = varphi / (1 + varphi/phi_max), used wherever varphi enters */
             fc_jet_sqrt(T2, PHI2, V, d);
@@ -613,65 +612,62 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
         fc_jet_tanh(T3, T3, V, d);
         add_prod(&w, AB, -kq * beta, T2, T3, d);
 
-        o.e[s] = E[0];
-        o.abar[s] = AB[0];
-        o.lambda_dot[s] = J(&w, G_LAMDOT, s)[0];
+        out->e[s] = E[0];
+        out->abar[s] = AB[0];
+        out->lambda_dot[s] = J(&w, G_LAMDOT, s)[0];
         if (s < n - 1) {
             root_derivs(c, c->power[s], AB[0], dk);
             fc_jet_compose(ALPHA, AB, dk, V, d);
-            o.alpha[s] = ALPHA[0];
+            out->alpha[s] = ALPHA[0];
         }
     }
 
     /* ---- the control, from degree-0 values */
-    const fc_real en = o.e[n - 1];
-    const fc_real v = c->m * en - o.abar[n - 1];
+    const fc_real en = out->e[n - 1];
+    const fc_real v = c->m * en - out->abar[n - 1];
     const fc_real ev = en * v;
-    o.v = v;
-    o.u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
-    o.qu = o.u;
+    out->v = v;
+    out->u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
+    out->qu = out->u;
 
     /* ---- adaptive-law rates at the sampled point */
-    int finite = FC_IS_FINITE(o.u);
+    int finite = FC_IS_FINITE(out->u);
     for (int l = 0; l < n; l++) {
-        finite &= FC_IS_FINITE(o.lambda_dot[l]);
+        finite &= FC_IS_FINITE(out->lambda_dot[l]);
         for (int m = 0; m < FC_MAX_RULES; m++) {
-            o.theta_dot[l][m] = FC_R(0);
+            out->theta_dot[l][m] = FC_R(0);
             for (int b = 0; b < FC_MAX_NEIGHBOURS; b++)
-                o.theta_nb_dot[b][l][m] = FC_R(0);
+                out->theta_nb_dot[b][l][m] = FC_R(0);
         }
         if (!c->has_fls[l])
             continue;
         const fc_real om = J(&w, G_OMEGA, l)[0];
         for (int m = 0; m < c->fls[l].n_rules; m++) {
-            o.theta_dot[l][m] = c->gamma[l] * JPHI(&w, l, m)[0] * om;
-            finite &= FC_IS_FINITE(o.theta_dot[l][m]);
+            out->theta_dot[l][m] = c->gamma[l] * JPHI(&w, l, m)[0] * om;
+            finite &= FC_IS_FINITE(out->theta_dot[l][m]);
         }
         if (l <= n - 2)
             for (int b = 0; b < B; b++) {
                 const fc_real omb = JB(&w, G_OMEGAB, b, l)[0];
                 for (int m = 0; m < c->fls[l].n_rules; m++) {
-                    o.theta_nb_dot[b][l][m] = c->gamma_nb[l] * JPHIB(&w, b, l, m)[0] * omb;
-                    finite &= FC_IS_FINITE(o.theta_nb_dot[b][l][m]);
+                    out->theta_nb_dot[b][l][m] = c->gamma_nb[l] * JPHIB(&w, b, l, m)[0] * omb;
+                    finite &= FC_IS_FINITE(out->theta_nb_dot[b][l][m]);
                 }
             }
     }
     for (int l = n; l < FC_MAX_ORDER; l++) {
-        o.e[l] = o.alpha[l] = o.abar[l] = o.phi[l] = o.known[l] = o.lambda_dot[l] = FC_R(0);
+        out->e[l] = out->alpha[l] = out->abar[l] = out->phi[l] = out->known[l] = out->lambda_dot[l] = FC_R(0);
         for (int m = 0; m < FC_MAX_RULES; m++) {
-            o.theta_dot[l][m] = FC_R(0);
+            out->theta_dot[l][m] = FC_R(0);
             for (int b = 0; b < FC_MAX_NEIGHBOURS; b++)
-                o.theta_nb_dot[b][l][m] = FC_R(0);
+                out->theta_nb_dot[b][l][m] = FC_R(0);
         }
     }
     for (int l = n - 1; l < FC_MAX_ORDER; l++)
-        o.alpha[l] = o.phi[l] = FC_R(0);
+        out->alpha[l] = out->phi[l] = FC_R(0);
     for (int l = n - 1; l < FC_MAX_ORDER; l++)
-        o.known[l] = FC_R(0);
-    if (!finite)
-        return FC_E_NONFINITE_RESULT;
-    *out = o;
-    return FC_OK;
+        out->known[l] = FC_R(0);
+    return finite ? FC_OK : FC_E_NONFINITE_RESULT;
 }
 
 /* ------------------------------------------------------------------ step */
@@ -684,33 +680,30 @@ fc_status fc_agent_step(fc_agent *a, const fc_real *x, const fc_real *x_nb, cons
         return FC_E_NULL;
     if (!finite_pos(dt))
         return FC_E_AGENT_DT;
-    fc_agent_output o;
-    fc_status st = fc_agent_eval(a, x, x_nb, a_nb, mu, yr, work, work_len, &o);
-    if (st != FC_OK)
-        return st;
-    /* quantize on a copy, so that a refused u leaves the agent as it was */
-    fc_quantizer q = a->quant;
-    st = fc_quantizer_step(&q, o.u, &o.qu);
+    fc_agent_output *o = out; /* filled in place: no copy of it on the stack */
+    fc_status st = fc_agent_eval(a, x, x_nb, a_nb, mu, yr, work, work_len, o);
     if (st != FC_OK)
         return st;
     const fc_agent_config *c = &a->cfg;
     const int n = c->order;
     for (int l = 0; l < n; l++) {
-        if (!FC_IS_FINITE(a->lambda[l] + dt * o.lambda_dot[l]))
+        if (!FC_IS_FINITE(a->lambda[l] + dt * o->lambda_dot[l]))
             return FC_E_NONFINITE_RESULT;
     }
-    a->quant = q;
+    /* the quantizer leaves its state unchanged when it refuses u, and is the last check */
+    st = fc_quantizer_step(&a->quant, o->u, &o->qu);
+    if (st != FC_OK)
+        return st;
     for (int l = 0; l < n; l++) {
-        a->lambda[l] += dt * o.lambda_dot[l];
+        a->lambda[l] += dt * o->lambda_dot[l];
         if (!c->has_fls[l])
             continue;
         for (int m = 0; m < c->fls[l].n_rules; m++) {
-            a->theta[l][m] += dt * o.theta_dot[l][m];
+            a->theta[l][m] += dt * o->theta_dot[l][m];
             for (int b = 0; b < c->n_slots; b++)
-                a->theta_nb[b][l][m] += dt * o.theta_nb_dot[b][l][m];
+                a->theta_nb[b][l][m] += dt * o->theta_nb_dot[b][l][m];
         }
     }
-    *out = o;
     return FC_OK;
 }
 

@@ -87,14 +87,15 @@ void fc_agent_reset(fc_agent *a);
 size_t fc_agent_workspace_size(const fc_agent *a);
 
 /* The design at the current estimates, without quantizing or advancing:
- * fills every field of *out but qu. x[n]; x_nb[n_slots][n] row-major;
+ * fills every field of *out but qu (*out is unspecified on error). x[n]; x_nb[n_slots][n] row-major;
  * a_nb[n_slots] >= 0; mu >= 0; yr[n+1] = y_r..y_r^(n), read only if mu > 0. */
 fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb,
                         const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real *work,
                         size_t work_len, fc_agent_output *out);
 
 /* One control period: eval, q(u), then theta, theta_nb, lambda += dt * rate.
- * On any error the agent (estimates and quantizer) is left unchanged. */
+ * On any error the agent (estimates and quantizer) is left unchanged and
+ * *out is unspecified. */
 fc_status fc_agent_step(fc_agent *a, const fc_real *x, const fc_real *x_nb, const fc_real *a_nb,
                         fc_real mu, const fc_real *yr, fc_real dt, fc_real *work, size_t work_len,
                         fc_agent_output *out);
