@@ -257,3 +257,15 @@ def test_console_script_bad_file(bad_scenario):
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pyfc: error:") and "controller.gain" in lines[0]
+
+
+def test_a_scenario_that_does_not_fit_the_bus_is_warned_about(capsys):
+    # example1: 605 bits per tick at 100 ticks/s = 60.5 kbit/s worst case; 50 kbit/s cannot carry it
+    rc = main(["run", "example1", "--duration", "0.1", "--bitrate", "50000"])
+    out, err = capsys.readouterr()
+    assert rc == 0
+    assert "WARNING" in out and "121.0 %" in out
+    assert "does not fit" in out and "warning" in err
+    rc = main(["run", "example1", "--duration", "0.1", "--bitrate", "1000000"])
+    out, err = capsys.readouterr()
+    assert "WARNING" not in out and "6.0 %" in out and err == ""
