@@ -120,20 +120,27 @@ def cmd_run(args) -> int:
         if _faults(args).active or args.event_threshold:
             raise ValueError("faults and event-triggered sending need frames: use --bus virtual (or pyfc sil)")
         result = _run_one(sc, args)
+    if args.plot:
+        from .plot import plot_run
+        plot_run(result, args.plot)
+    return _report(sc, result, stats, args, dt)
+
+
+def _report(sc, result: Result, stats: dict | None, args, dt: float, extra: str | None = None) -> int:
+    """Print a run's metrics and the bus model (a table, or --json), save --out; the exit code."""
     m = result.metrics()
     m["bus"] = _bus_report(sc, dt, args.bitrate, stats)
     if result.failure:
         m["failure"] = result.failure
     if args.out:
         _save(result, args.out)
-    if args.plot:
-        from .plot import plot_run
-        plot_run(result, args.plot)
     if args.json:
         print(json.dumps(m))
     else:
         print(_table(m) + (f"\nstopped early: {result.failure}" if result.failure else ""))
         print(_bus_line(m["bus"]))
+        if extra:
+            print(extra)
     if not m["bus"]["fits"]:
         print("pyfc: warning: the scenario's frames exceed the bus capacity at this bitrate", file=sys.stderr)
     return 0 if result.bounded else 3
@@ -177,20 +184,9 @@ def cmd_sil(args) -> int:
                                 _faults(args), wait=args.wait, progress=bar)
     finally:
         bar.close()
-    m = result.metrics()
-    m["bus"] = _bus_report(sc, args.dt or sc.dt, args.bitrate, stats)
-    if result.failure:
-        m["failure"] = result.failure
-    if args.out:
-        _save(result, args.out)
-    if args.json:
-        print(json.dumps(m))
-    else:
-        print(_table(m) + (f"\nstopped early: {result.failure}" if result.failure else ""))
-        print(_bus_line(m["bus"]))
-        print(f"frames: master sent {stats['master_sent']}, heard {stats['master_received']}; "
-              f"ticks with a missing state: {stats['ticks_with_missing_states']}")
-    return 0 if result.bounded else 3
+    return _report(sc, result, stats, args, args.dt or sc.dt,
+                   f"frames: master sent {stats['master_sent']}, heard {stats['master_received']}; "
+                   f"ticks with a missing state: {stats['ticks_with_missing_states']}")
 
 
 def cmd_scenarios(args) -> int:

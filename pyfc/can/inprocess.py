@@ -30,9 +30,9 @@ def run_virtual(sc, steps: int, dt: float, link: LinkConfig, faults: Faults, pro
         every = max(1, steps // 200)
         for k in range(steps):
             master.tick(k, dt)
-            for node in nodes:
-                node.transmit(k)
             try:
+                for node in nodes:
+                    node.transmit(k)  # a state outside the encoding's range fails here
                 for node in nodes:
                     for m in drain(node.bus):
                         node.absorb(m, k)

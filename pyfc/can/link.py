@@ -24,6 +24,7 @@ class LinkTable:
         self.tick = np.full(B, -(10**9), dtype=np.int64)  # tick of the last valid state
         self.pending: list[dict[int, dict[int, tuple]]] = [dict() for _ in range(B)]  # tick -> part -> values
         self.lost = np.zeros(B, dtype=bool)  # expected until the timeout says otherwise
+        self.counted_lost = np.zeros(B, dtype=bool)
         self.stats = {"accepted": 0, "stale": 0, "lost_events": 0, "recoveries": 0}
 
     def accept(self, agent: int, part: int, counter: int, values: tuple, now: int) -> None:
@@ -51,10 +52,12 @@ class LinkTable:
                 for old in [t2 for t2 in self.pending[b] if t2 <= t]:
                     del self.pending[b][old]
             lost = now - self.tick[b] > self.timeout
-            if lost and not self.lost[b] and self.tick[b] > -(10**9):
+            if lost and not self.lost[b] and self.tick[b] > -(10**9):  # a neighbour once heard
                 self.stats["lost_events"] += 1
-            if not lost and self.lost[b] and now > 0:
+                self.counted_lost[b] = True
+            if not lost and self.counted_lost[b]:  # a recovery follows a counted loss only
                 self.stats["recoveries"] += 1
+                self.counted_lost[b] = False
             self.lost[b] = lost
         a = np.where(self.lost, 0.0, self.weights)
         return self.value.copy(), a, now - self.tick

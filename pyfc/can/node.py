@@ -54,6 +54,9 @@ class Node:
         self.ref = np.zeros(self.n + 1)
         self.ref_tick = -(10**9)
         self.ref_pending: dict[int, dict[int, tuple]] = {}
+        if link.event_threshold > 0 and link.timeout <= link.event_max_interval:
+            raise ValueError(f"with event-triggered sending the link timeout ({link.timeout} s) must exceed "
+                             f"event_max_interval ({link.event_max_interval} s), or neighbours flap to lost")
         self.ev_threshold = link.event_threshold
         self.ev_max = max(1, int(round(link.event_max_interval / dt)))
         self.last_sent: np.ndarray | None = None
