@@ -121,6 +121,16 @@ def _control_axes(ax, result, i: int, title: str | None = None) -> None:
 
 # ----------------------------------------------------------------------------- public API
 
+def _agents_figure(outdir, name: str, t, series, label: str, title: str, ylabel: str, written: list) -> None:
+    """One line per agent of series (steps, N); label is a TeX pattern with {i} for the agent."""
+    fig, (ax,) = _figure()
+    for i in range(series.shape[1]):
+        _line(ax, t, series[:, i], color=f"C{i}", lw=1.1, label="$" + label.format(i=i + 1) + "$")
+    ax.set_title(title, fontsize="medium")
+    _finish(ax, t, ylabel, ncol=min(series.shape[1], 4))
+    _save(fig, outdir, name, written)
+
+
 def plot_run(result, outdir: str) -> list[str]:
     """Write the figures of one run into ``outdir`` (created if missing); return the paths written.
 
@@ -144,12 +154,8 @@ def plot_run(result, outdir: str) -> list[str]:
 
     # states x_{i,k}, k = 2..n (Figs 3 / 11, 12)
     for k in range(1, n):
-        fig, (ax,) = _figure()
-        for i in range(N):
-            _line(ax, t, result.x[:, i, k], color=f"C{i}", lw=1.1, label=f"$x_{{{i + 1},{k + 1}}}$")
-        ax.set_title(f"States $x_{{i,{k + 1}}}$ ({tag})", fontsize="medium")
-        _finish(ax, t, f"$x_{{i,{k + 1}}}$", ncol=min(N, 4))
-        _save(fig, outdir, f"states_x{k + 1}.png", written)
+        _agents_figure(outdir, f"states_x{k + 1}.png", t, result.x[:, :, k], "x_{{{i},%d}}" % (k + 1),
+                       f"States $x_{{i,{k + 1}}}$ ({tag})", f"$x_{{i,{k + 1}}}$", written)
 
     # fuzzy estimates theta_{i,n} (Figs 4 / 13), one subplot per agent
     th = result.theta[:, :, n - 1, :] if result.theta.ndim == 4 and result.theta.shape[2] >= n else None
@@ -166,12 +172,8 @@ def plot_run(result, outdir: str) -> list[str]:
 
     # lambda estimates lambda_{i,q}, q = 1..n (Figs 5, 6 / 14-16)
     for q in range(n):
-        fig, (ax,) = _figure()
-        for i in range(N):
-            _line(ax, t, result.lam[:, i, q], color=f"C{i}", lw=1.1, label=f"$\\hat\\lambda_{{{i + 1},{q + 1}}}$")
-        ax.set_title(f"Estimates $\\hat\\lambda_{{i,{q + 1}}}$ ({tag})", fontsize="medium")
-        _finish(ax, t, f"$\\hat\\lambda_{{i,{q + 1}}}$", ncol=min(N, 4))
-        _save(fig, outdir, f"lambda_{q + 1}.png", written)
+        _agents_figure(outdir, f"lambda_{q + 1}.png", t, result.lam[:, :, q], "\\hat\\lambda_{{{i},%d}}" % (q + 1),
+                       f"Estimates $\\hat\\lambda_{{i,{q + 1}}}$ ({tag})", f"$\\hat\\lambda_{{i,{q + 1}}}$", written)
 
     # control u_i and q(u_i), one subplot per agent
     fig, axes = _figure(N, 1)
