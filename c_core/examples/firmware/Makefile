@@ -1,0 +1,61 @@
+# Makefile - the pyfc firmware example: Example 1 agent 1 on a Cortex-M4F,
+# run under qemu-system-arm -M mps2-an386 (see run.sh, docs/firmware.md).
+#
+#   make            host tool, generated vectors, firmware, TCG plugin, host bench
+#   make clean
+# Everything is built in $(B) (default build/, not committed).
+CORE  := ../..
+B     ?= build
+TICKS ?= 2000
+
+CAPS  := -DFC_MAX_ORDER=3 -DFC_MAX_NEIGHBOURS=4 -DFC_MAX_RULES=5 -DFC_QUANT_MAX_LEVELS=64
+WARN  := -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Werror
+INC   := -I$(CORE)/include -I$(CORE)/src -I. -I$(B)
+SRCS  := $(sort $(wildcard $(CORE)/src/*.c))
+
+# ---- target: Cortex-M4F, float, static memory ----
+ARM_CC   := arm-none-eabi-gcc
+ARCH     := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+FW_DEFS ?=
+FW_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT $(CAPS) $(WARN) $(FW_DEFS) \
+             -ffunction-sections -fdata-sections -fstack-usage -g $(INC)
+FW_LDFLAGS := $(ARCH) -nostartfiles -T link.ld -Wl,--gc-sections -Wl,-Map=$(B)/fw.map --specs=nano.specs
+FW_OBJS  := $(patsubst $(CORE)/src/%.c,$(B)/arm/%.o,$(SRCS)) $(B)/arm/main.o
+
+# ---- host: the same sources, float (vectors) and double/float (callgrind bench) ----
+HOST_CFLAGS := -std=c99 -O2 $(CAPS) $(WARN) $(INC)
+
+.PHONY: all clean
+all: $(B)/fw.elf $(B)/insncount.so $(B)/host_vectors $(B)/host_bench_float $(B)/host_bench_double
+
+$(B)/host_vectors: host_vectors.c fw_config.h $(SRCS)
+	@mkdir -p $(@D)
+	gcc $(HOST_CFLAGS) -DFC_REAL_FLOAT -o $@ host_vectors.c $(SRCS) -lm
+
+$(B)/fw_vectors.h: $(B)/host_vectors
+	$(B)/host_vectors gen $@ $(TICKS)
+
+$(B)/arm/%.o: $(CORE)/src/%.c
+	@mkdir -p $(@D)
+	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
+
+$(B)/arm/main.o: main.c fw_config.h $(B)/fw_vectors.h
+	@mkdir -p $(@D)
+	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
+
+$(B)/fw.elf: $(FW_OBJS) link.ld
+	$(ARM_CC) $(FW_LDFLAGS) $(FW_OBJS) -lm -o $@
+
+$(B)/insncount.so: insncount.c
+	@mkdir -p $(@D)
+	gcc -O2 -shared -fPIC -fvisibility=hidden -Wall -Wextra -o $@ $<
+
+$(B)/host_bench_float: host_bench.c fw_config.h $(SRCS)
+	@mkdir -p $(@D)
+	gcc $(HOST_CFLAGS) -g -DFC_REAL_FLOAT -o $@ host_bench.c $(SRCS) -lm
+$(B)/host_bench_double: host_bench.c fw_config.h $(SRCS)
+	@mkdir -p $(@D)
+	gcc $(HOST_CFLAGS) -g -o $@ host_bench.c $(SRCS) -lm
+
+clean:
+	rm -rf $(B)

@@ -1,0 +1,126 @@
+/* fw_config.h - the configurations shared by the firmware (main.c), the host
+ * vector generator (host_vectors.c) and the host benchmark (host_bench.c).
+ *
+ *   fw_example1_config(c, i)   agent i (0-based) of the paper's Example 1, as
+ *                              c_core/tests/test_agent.c:example1_config
+ *   fw_example2_agent1_config  agent 1 of Example 2 (n = 3), phi_max = 10
+ *
+ * Header-only (static functions) so that each program compiles it unchanged
+ * with the firmware's -Werror flags. */
+#ifndef FW_CONFIG_H
+#define FW_CONFIG_H
+
+#include <string.h>
+#include "pyfc/fc.h"
+
+#define FW_R(x) ((fc_real)(x))
+
+/* The loop: 3 agents, complete graph, agent 1 (index 0) pinned, y_r = 2. */
+#define FW_N_AGENTS 3
+#define FW_ORDER 2
+#define FW_SLOTS 2
+#define FW_DT FW_R(0.01)
+#define FW_YR0 FW_R(2)
+/* CAN codec: the protocol's default lsb 2^-12 (docs/can.md) */
+#define FW_STATE_LSB FW_R(1.0 / 4096.0)
+#define FW_REF_LSB FW_R(1.0 / 4096.0)
+/* Example 1 plant */
+#define FW_DIST_A FW_R(0.02)
+#define FW_DIST_W FW_R(0.005)
+
+static const fc_real fw_x0[FW_N_AGENTS][FW_ORDER] = {
+    {FW_R(0.6), FW_R(0.45)}, {FW_R(0.65), FW_R(0.6)}, {FW_R(0.75), FW_R(0.6)}};
+/* neighbours of agent i (0-based), in slot order */
+static const int fw_nb[FW_N_AGENTS][FW_SLOTS] = {{1, 2}, {0, 2}, {0, 1}};
+
+/* The centres 2, 1, 0, -1, -2 on every input, sigma = 2. */
+static inline fc_status fw_fls(fc_fuzzy *f, int n_inputs)
+{
+    fc_real centres[5 * 3], sigmas[5 * 3];
+    for (int w = 0; w < 5; w++)
+        for (int k = 0; k < n_inputs; k++) {
+            centres[w * n_inputs + k] = FW_R(2 - w);
+            sigmas[w * n_inputs + k] = FW_R(2);
+        }
+    return fc_fuzzy_init(f, n_inputs, 5, centres, sigmas);
+}
+
+static inline fc_status fw_example1_config(fc_agent_config *c, int i)
+{
+    static const fc_real cc[FW_N_AGENTS][2] = {
+        {FW_R(0.15), FW_R(0.05)}, {FW_R(0.35), FW_R(0.01)}, {FW_R(0.35), FW_R(0.01)}};
+    static const fc_real mm[FW_N_AGENTS] = {FW_R(0.5), FW_R(0.25), FW_R(0.25)};
+    static const fc_real pp[FW_N_AGENTS] = {FW_R(0.1), FW_R(0.08), FW_R(0.08)};
+    static const fc_real lam0[FW_N_AGENTS][2] = {
+        {FW_R(0), FW_R(0.2)}, {FW_R(0), FW_R(0.2)}, {FW_R(0.2), FW_R(0.2)}};
+    memset(c, 0, sizeof *c);
+    c->order = 2;
+    c->n_slots = 2;
+    c->power[0] = 3;
+    for (int q = 0; q < 2; q++) {
+        c->c[q] = cc[i][q];
+        c->gamma[q] = c->gamma_nb[q] = q == 1 ? FW_R(3) : FW_R(1);
+        c->chi[q] = FW_R(0.01);
+        c->eta[q] = FW_R(1);
+        c->eps_bar[q] = FW_R(0.01);
+        c->lambda0[q] = lam0[i][q];
+    }
+    c->m = mm[i];
+    c->p = pp[i];
+    c->kappa = FW_R(0.01);
+    c->delta = FW_R(0.1);
+    c->root_mode = FC_ROOT_EXACT;
+    c->root_eps = FW_R(1e-3);
+    c->phi_max = FW_R(10);
+    c->has_fls[1] = 1;
+    for (int w = 0; w < 5; w++)
+        c->theta0[1][w] = FW_R(0.2);
+    c->quantizer.kind = FC_QUANT_HYSTERESIS;
+    c->quantizer.reading = FC_HYST_RELAY;
+    c->quantizer.u_min = FW_R(0.01);
+    c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
+    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+    return fw_fls(&c->fls[1], 2);
+}
+
+/* Example 2, agent 1 (n = 3, pinned, 2 neighbours), phi_max = 10 (pyfc/scenarios/example2.toml). */
+#define FW_EX2_YR0 FW_R(0.7)
+static const fc_real fw_ex2_x0[FW_N_AGENTS][3] = {
+    {FW_R(0.6), FW_R(0.2), FW_R(0.1)}, {FW_R(0.55), FW_R(0.2), FW_R(0.2)}, {FW_R(0.4), FW_R(0.2), FW_R(0.1)}};
+
+static inline fc_status fw_example2_agent1_config(fc_agent_config *c)
+{
+    static const fc_real cc[3] = {FW_R(0.045), FW_R(0.04), FW_R(0.03)};
+    static const fc_real gam[3] = {FW_R(1), FW_R(1), FW_R(0.1)};
+    static const fc_real lam0[3] = {FW_R(0), FW_R(0.2), FW_R(0.2)};
+    memset(c, 0, sizeof *c);
+    c->order = 3;
+    c->n_slots = 2;
+    c->power[0] = c->power[1] = 3;
+    for (int q = 0; q < 3; q++) {
+        c->c[q] = cc[q];
+        c->gamma[q] = c->gamma_nb[q] = gam[q];
+        c->chi[q] = FW_R(0.01);
+        c->eta[q] = FW_R(1);
+        c->eps_bar[q] = FW_R(0.01);
+        c->lambda0[q] = lam0[q];
+    }
+    c->m = FW_R(0.4);
+    c->p = FW_R(0.1);
+    c->kappa = FW_R(0.01);
+    c->delta = FW_R(0.1);
+    c->root_mode = FC_ROOT_EXACT;
+    c->root_eps = FW_R(1e-3);
+    c->phi_max = FW_R(10);
+    c->has_fls[2] = 1;
+    for (int w = 0; w < 5; w++)
+        c->theta0[2][w] = FW_R(0.2);
+    c->quantizer.kind = FC_QUANT_HYSTERESIS;
+    c->quantizer.reading = FC_HYST_RELAY;
+    c->quantizer.u_min = FW_R(0.02);
+    c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
+    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+    return fw_fls(&c->fls[2], 3);
+}
+
+#endif /* FW_CONFIG_H */

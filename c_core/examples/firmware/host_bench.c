@@ -1,0 +1,52 @@
+/* host_bench.c - a loop of fc_agent_step calls for valgrind --tool=callgrind
+ * (instructions per step on the host). Same configurations as the firmware:
+ *
+ *   host_bench n2 STEPS   Example 1 agent 1 (n = 2, 2 neighbours) on its plant
+ *   host_bench n3 STEPS   Example 2 agent 1 (n = 3, 2 neighbours) on its plant
+ * Neighbours are held at their initial states; y_r constant. Builds with or
+ * without -DFC_REAL_FLOAT. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fw_config.h"
+
+static fc_real work[8192];
+
+int main(int argc, char **argv)
+{
+    const int n3 = argc > 1 && !strcmp(argv[1], "n3");
+    const long steps = argc > 2 ? atol(argv[2]) : 1000;
+    fc_agent_config cfg;
+    static fc_agent a;
+    fc_status st = n3 ? fw_example2_agent1_config(&cfg) : fw_example1_config(&cfg, 0);
+    if (st == FC_OK)
+        st = fc_agent_init(&a, &cfg);
+    if (st != FC_OK || fc_agent_workspace_size(&a) > sizeof work / sizeof work[0]) {
+        fprintf(stderr, "host_bench: init: %s\n", fc_status_name((int)st));
+        return 1;
+    }
+    const int n = cfg.order;
+    fc_real x[3], x_nb[6], yr[4] = {n3 ? FW_EX2_YR0 : FW_YR0, FW_R(0), FW_R(0), FW_R(0)};
+    const fc_real a_nb[2] = {FW_R(1), FW_R(1)};
+    for (int l = 0; l < n; l++) {
+        x[l] = n3 ? fw_ex2_x0[0][l] : fw_x0[0][l];
+        for (int b = 0; b < 2; b++)
+            x_nb[b * n + l] = n3 ? fw_ex2_x0[b + 1][l] : fw_x0[b + 1][l];
+    }
+    const fc_plant plant = {n3 ? FC_PLANT_EXAMPLE2 : FC_PLANT_EXAMPLE1, n3 ? FW_R(0.01) : FW_DIST_A, FW_DIST_W};
+    fc_real pw[12];
+    fc_agent_output out;
+    for (long k = 0; k < steps; k++) {
+        st = fc_agent_step(&a, x, x_nb, a_nb, FW_R(1), yr, FW_DT, work, sizeof work / sizeof work[0], &out);
+        if (st == FC_OK)
+            st = fc_plant_rk4(&plant, 1, (fc_real)k * FW_DT, FW_DT, 1, x, &out.qu, pw);
+        if (st != FC_OK) {
+            fprintf(stderr, "host_bench: step %ld: %s\n", k, fc_status_name((int)st));
+            return 1;
+        }
+    }
+    printf("host_bench %s %s: %ld steps, x1 %.6f, u %.6f\n", n3 ? "n3" : "n2",
+           sizeof(fc_real) == 4 ? "float" : "double", steps, (double)x[0], (double)out.u);
+    return 0;
+}
