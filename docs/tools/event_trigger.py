@@ -28,14 +28,27 @@ from pyfc.can.inprocess import run_virtual
 from pyfc.can.node import LinkConfig
 from pyfc.sim import simulate
 
-HORIZON = {"example1": 500.0, "example2": 800.0}
+HORIZON = {"example1": 500.0, "example2": 800.0, "example2-smooth": 800.0}
+
+
+def load(name: str):
+    """A shipped scenario; "example2-smooth" is example2 with the smoothed root
+    (root_eps = 0.03, phi_max = 10), the variant that survives int16 rounding."""
+    if name != "example2-smooth":
+        return scenario.load(name)
+    import tomllib
+    from importlib import resources
+
+    data = tomllib.loads((resources.files("pyfc.scenarios") / "example2.toml").read_text())
+    data["controller"].update(root_mode="smooth", root_eps=0.03, phi_max=10.0)
+    return scenario.parse(data, "example2 + smoothed root")
 THRESHOLDS = [0.0, 1e-4, 1e-3, 1e-2]
 LSBS = [("2^-8", 2.0**-8), ("2^-12", 2.0**-12), ("2^-13", 2.0**-13), ("2^-14", 2.0**-14)]
 
 
 def job(spec):
     kind, name, T, value = spec
-    sc = scenario.load(name)
+    sc = load(name)
     steps = int(round(T / sc.dt))
     t0 = time.monotonic()
     frames = None
@@ -70,7 +83,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
     H = {k: v * args.scale for k, v in HORIZON.items()}
-    specs = [("event", n, H[n], th) for n in ("example2", "example1") for th in THRESHOLDS]
+    specs = [("event", n, H[n], th) for n in ("example2-smooth", "example2", "example1") for th in THRESHOLDS]
     specs += [("lsb", "example1", H["example1"], lsb) for _, lsb in LSBS]
     specs += [("direct", "example1", H["example1"], None)]
     t0 = time.monotonic()
@@ -82,7 +95,7 @@ def main() -> None:
     print("| scenario | T (s) | threshold | state frames sent | saving % | tail max \\|y - y_r\\| (agents 1 / 2 / 3) "
           "| bounded | run (s) |")
     print("|---|---|---|---|---|---|---|---|")
-    for n in ("example1", "example2"):
+    for n in ("example1", "example2", "example2-smooth"):
         base = by[("event", n, H[n], 0.0)]["frames"]
         for th in THRESHOLDS:
             o = by[("event", n, H[n], th)]
