@@ -36,4 +36,20 @@ stage "make golden-test PYTHON=$PY (gcc, double, ASan + UBSan)"
 stage "make arm (Cortex-M4F, float, no heap, no stdio)"
 "${MAKE[@]}" arm ARM_BUILD="$BUILD_ROOT/arm-cortex-m4f"
 
+stage "make float-vs-double (Examples 1/2 closed loops, float vs double checkpoints)"
+"${MAKE[@]}" float-vs-double FVD_BUILD="$BUILD_ROOT/float-vs-double"
+
+stage "make stack-budget (Cortex-M4F, firmware capacities: step stack <= 1024 B, no heap/stdio)"
+"${MAKE[@]}" stack-budget MEMREPORT_OUT="$BUILD_ROOT/memory-report"
+
+stage "make memory-report"
+"${MAKE[@]}" memory-report MEMREPORT_OUT="$BUILD_ROOT/memory-report"
+
+for real in OFF ON; do
+    stage "CMake build + ctest (FC_REAL_FLOAT=$real)"
+    cmake -S c_core -B "$BUILD_ROOT/cmake-$real" -DFC_REAL_FLOAT="$real" >/dev/null
+    cmake --build "$BUILD_ROOT/cmake-$real" -j2 >/dev/null
+    ctest --test-dir "$BUILD_ROOT/cmake-$real" --output-on-failure
+done
+
 printf '\n==== C checks: all %d stages passed ====\n' "$n_stage"

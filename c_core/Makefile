@@ -7,6 +7,9 @@
 #   make test SAN=1               with AddressSanitizer + UBSan
 #   make golden-test PYTHON=python   check against pyfc.reference (double only)
 #   make arm                      Cortex-M4F cross build + no-malloc/no-stdio check
+#   make float-vs-double          Examples 1/2 closed loops, float vs double checkpoints
+#   make memory-report            type sizes, workspace, arm size/stack/undefined symbols
+#   make stack-budget             fail if the M4F step stack > STACK_BUDGET or heap/stdio used
 #   make clean
 #
 # Output goes to $(BUILD) (default build/<cc>-<real>[-san], under c_core/).
@@ -40,7 +43,7 @@ OBJS  := $(patsubst $(HERE)/src/%.c,$(BUILD)/obj/%.o,$(SRCS))
 TESTS := $(patsubst $(HERE)/tests/%.c,$(BUILD)/tests/%,$(sort $(wildcard $(HERE)/tests/test_*.c)))
 LIB   := $(BUILD)/libfccore.a
 
-.PHONY: all lib test golden-test arm clean
+.PHONY: all lib test golden-test arm clean float-vs-double memory-report stack-budget
 all: lib
 
 lib: $(LIB)
@@ -109,6 +112,60 @@ arm: $(ARM_OBJS)
 	$(ARM_PREFIX)size $(ARM_OBJS)
 	@echo "arm: largest stack frames (bytes):"
 	@cat $(ARM_BUILD)/*.su | sort -k2,2nr | head -5 | sed 's|^.*/||; s/^/    /'
+
+# ---- float vs double: the closed loops of tests/test_float_path.c, dumped at
+# every 1 s checkpoint by a double and a float build, compared per agent.
+# Measured (gcc/clang 14, x86-64): Example 1 max |y_f - y_d| = 2.5e-4 over 0..500 s;
+# Example 2 8.6e-5 over 0..600 s, then the float loop fails at 721 s (known, see
+# tests/test_float_path.c). Asserted: <= FVD_TOL on Example 1 (all of it) and on
+# Example 2 up to FVD_EX2_UNTIL s; FVD_STRICT=1 asserts all of Example 2 as well.
+FVD_TOL ?= 1e-3
+FVD_EX2_UNTIL ?= 600
+FVD_STRICT ?= 0
+FVD_BUILD ?= $(HERE)/build/float-vs-double-$(notdir $(firstword $(CC)))
+FVD_CFLAGS = -std=c99 $(WARN) -O2 -DFC_FLOAT_PATH_DUMP -I$(HERE)/include -I$(HERE)/src $(EXTRA_CFLAGS)
+
+$(FVD_BUILD)/dump-double: $(HERE)/tests/test_float_path.c $(SRCS) $(HERE)/tests/test_util.h
+	@mkdir -p $(@D)
+	$(CC) $(FVD_CFLAGS) $< $(SRCS) -lm -o $@
+$(FVD_BUILD)/dump-float: $(HERE)/tests/test_float_path.c $(SRCS) $(HERE)/tests/test_util.h
+	@mkdir -p $(@D)
+	$(CC) $(FVD_CFLAGS) -DFC_REAL_FLOAT $< $(SRCS) -lm -o $@
+
+float-vs-double: $(FVD_BUILD)/dump-double $(FVD_BUILD)/dump-float
+	$(FVD_BUILD)/dump-double > $(FVD_BUILD)/double.txt
+	@$(FVD_BUILD)/dump-float > $(FVD_BUILD)/float.txt || \
+	    { echo "float-vs-double: the float loop stopped early (checkpoints $$(wc -l < $(FVD_BUILD)/float.txt) of $$(wc -l < $(FVD_BUILD)/double.txt))"; \
+	      test "$(FVD_STRICT)" != 1; }
+	@awk -v tol=$(FVD_TOL) -v until=$(FVD_EX2_UNTIL) -v strict=$(FVD_STRICT) ' \
+	    NR == FNR { key = $$1 " " $$2; for (i = 3; i <= 5; i++) d[key, i] = $$i; n[$$1]++; next } \
+	    { key = $$1 " " $$2; if (!((key, 3) in d)) next; m = 0; \
+	      for (i = 3; i <= 5; i++) { e = $$i - d[key, i]; if (e < 0) e = -e; if (e != e || e > m) m = (e != e ? 1e30 : e) } \
+	      t = $$2 / 100; seen[$$1]++; \
+	      if ($$1 == 1 || t <= until) { if (m > amax[$$1]) { amax[$$1] = m; at[$$1] = t } } \
+	      else if (m > rmax) { rmax = m; rat = t } } \
+	    END { bad = 0; \
+	      printf "float-vs-double: example 1: max |y_float - y_double| = %.3e (at %g s) over %d checkpoints, tolerance %g\n", amax[1], at[1], seen[1], tol; \
+	      printf "float-vs-double: example 2: max |y_float - y_double| = %.3e (at %g s) over 0..%g s, tolerance %g\n", amax[2], at[2], until, tol; \
+	      printf "float-vs-double: example 2: after %g s: max %.3e (at %g s), %d of %d checkpoints in float%s\n", until, rmax, rat, seen[2], n[2], strict ? "" : " (not asserted: known float failure)"; \
+	      if (seen[1] != n[1] || amax[1] > tol || amax[2] > tol) bad = 1; \
+	      if (strict && (seen[2] != n[2] || rmax > tol)) bad = 1; \
+	      if (bad) { print "float-vs-double: FAILED"; exit 1 } print "float-vs-double: OK" }' \
+	    $(FVD_BUILD)/double.txt $(FVD_BUILD)/float.txt
+
+# ---- memory footprint (tools/memory_report.sh): host type sizes and workspace,
+# Cortex-M4F sizes, per-function stack, worst-case step stack, undefined symbols.
+STACK_BUDGET ?= 1024
+MEMREPORT_OUT ?= $(HERE)/build/memory-report
+
+memory-report:
+	CC="$(CC)" ARM_PREFIX="$(ARM_PREFIX)" $(HERE)/tools/memory_report.sh --out $(MEMREPORT_OUT)
+
+stack-budget:
+	CC="$(CC)" ARM_PREFIX="$(ARM_PREFIX)" $(HERE)/tools/memory_report.sh --check --budget $(STACK_BUDGET) \
+	    --out $(MEMREPORT_OUT)-check > $(MEMREPORT_OUT)-check.log || \
+	    { cat $(MEMREPORT_OUT)-check.log; exit 1; }
+	@grep -E '^stack-budget|worst case|heap or stdio' $(MEMREPORT_OUT)-check.log
 
 clean:
 	rm -rf $(HERE)/build

@@ -101,8 +101,9 @@ fc_status fc_agent_step(fc_agent *a, const fc_real *x, const fc_real *x_nb, cons
                         fc_agent_output *out);
 
 /* All N agents of a network (all of one order n) in one call, in index order.
- * x[N][n]; slot b of agent i reads agent nb_index[i*max_slots+b] (-1: empty)
- * with weight nb_weight[i*max_slots+b]; mu[N]; yr[n+1]; u[N], qu[N] out.
+ * x[N][n]; slot b < n_slots of agent i reads agent nb_index[i*max_slots+b]
+ * (in range, not i) with weight nb_weight[i*max_slots+b]; entries past an
+ * agent's n_slots are ignored (e.g. -1); mu[N]; yr[n+1]; u[N], qu[N] out.
  * Stops at the first failing agent, reported in *failed (-1 when all pass). */
 fc_status fc_network_step(fc_agent *agents, int n_agents, int max_slots, const fc_real *x,
                           const int *nb_index, const fc_real *nb_weight, const fc_real *mu,
