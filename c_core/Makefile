@@ -113,15 +113,14 @@ arm: $(ARM_OBJS)
 	@echo "arm: largest stack frames (bytes):"
 	@cat $(ARM_BUILD)/*.su | sort -k2,2nr | head -5 | sed 's|^.*/||; s/^/    /'
 
-# ---- float vs double: the closed loops of tests/test_float_path.c, dumped at
-# every 1 s checkpoint by a double and a float build, compared per agent.
-# Measured (gcc/clang 14, x86-64): Example 1 max |y_f - y_d| = 2.5e-4 over 0..500 s;
-# Example 2 8.6e-5 over 0..600 s, then the float loop fails at 721 s (known, see
-# tests/test_float_path.c). Asserted: <= FVD_TOL on Example 1 (all of it) and on
-# Example 2 up to FVD_EX2_UNTIL s; FVD_STRICT=1 asserts all of Example 2 as well.
+# ---- float vs double: the closed loops of tests/test_float_path.c with the
+# firmware root (smoothed, root_eps = 3e-5), dumped at every 1 s checkpoint by a
+# double and a float build, compared per agent. Measured (gcc 12, x86-64):
+# max |y_f - y_d| = 3.8e-4 (Example 1, 0..500 s) and 1.8e-4 (Example 2, 0..800 s),
+# asserted <= FVD_TOL over both full horizons.
 FVD_TOL ?= 1e-3
-FVD_EX2_UNTIL ?= 600
-FVD_STRICT ?= 0
+FVD_EX2_UNTIL ?= 800
+FVD_STRICT ?= 1
 FVD_BUILD ?= $(HERE)/build/float-vs-double-$(notdir $(firstword $(CC)))
 FVD_CFLAGS = -std=c99 $(WARN) -O2 -DFC_FLOAT_PATH_DUMP -I$(HERE)/include -I$(HERE)/src $(EXTRA_CFLAGS)
 

@@ -5,28 +5,42 @@
  * pyfc/scenarios/example{1,2}.toml. Full horizons in every build (~1.2 s
  * plain, ~4 s under ASan + UBSan on the development host).
  *
- * Asserted: every agent's max |y_i - y_r| over the last 10 % <= 0.02, in the
- * double build for both examples and in the float build for Example 1.
+ * Asserted: every agent's max |y_i - y_r| over the last 10 % <= 0.02:
+ *  - with the scenarios' exact root (phi_max = 10): both examples in double,
+ *    Example 1 in float;
+ *  - with the firmware root (smoothed, root_eps = 3e-5, phi_max = 10): both
+ *    examples in double AND float.
  *
- * KNOWN FAILURE (float, Example 2): in single precision the exact-root design
- * is too ill-conditioned near consensus. The control chatter grows as the
- * errors shrink and the loop fails at t = 721 s (FC_E_QUANT_RANGE, agent 3;
- * the float trajectory leaves the double one at ~652 s). So the float build
- * asserts only that Example 2 runs without error and within 0.02 of y_r up to
- * t = 600 s, and prints an XFAIL line for the full horizon; build with
- * -DFC_FLOAT_PATH_STRICT to assert full convergence there too (it fails today).
+ * KNOWN LIMIT (float, exact root, Example 2): in single precision the exact
+ * root's unbounded slope near consensus turns rounding in alphabar into
+ * control chatter, and the loop fails at t = 721 s (FC_E_QUANT_RANGE, agent 3;
+ * it leaves the double trajectory at ~652 s). That case asserts only that it
+ * runs within 0.02 of y_r up to 600 s and prints an XFAIL line; the firmware
+ * root is the fix (docs/firmware.md). -DFC_FLOAT_PATH_STRICT asserts it fully.
  *
  * Built with -DFC_FLOAT_PATH_DUMP this file is instead the checkpoint dumper
  * of `make float-vs-double`: it prints one line per checkpoint
  *     <example> <tick> <y_1> <y_2> <y_3>
- * (every 1 s, full horizons), which the Makefile compares between a double
- * and a float build. */
+ * (every 1 s, full horizons, the firmware root), which the Makefile compares
+ * between a double and a float build. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "pyfc/fc.h"
 #include "test_util.h"
+
+/* The root of the run: the scenarios' exact root, or the firmware setting,
+ * the smoothed root with root_eps = 3e-5 (docs/firmware.md): its slope at 0
+ * stays bounded, so single-precision rounding in alphabar is not blown up. */
+#define FIRMWARE_ROOT_EPS 3e-5
+static int g_root_mode = FC_ROOT_EXACT;
+static fc_real g_root_eps = (fc_real)1e-3;
+static void use_firmware_root(void)
+{
+    g_root_mode = FC_ROOT_SMOOTH;
+    g_root_eps = (fc_real)FIRMWARE_ROOT_EPS;
+}
 
 #define R(x) ((fc_real)(x))
 #define N_AG 3
@@ -55,8 +69,8 @@ static void common_config(fc_agent_config *c, int n)
     }
     c->kappa = R(0.01);
     c->delta = R(0.1);
-    c->root_mode = FC_ROOT_EXACT;
-    c->root_eps = R(1e-3);
+    c->root_mode = g_root_mode;
+    c->root_eps = g_root_eps;
     c->phi_max = R(10);
     c->quantizer.kind = FC_QUANT_HYSTERESIS;
     c->quantizer.reading = FC_HYST_RELAY;
@@ -226,6 +240,7 @@ int main(void)
 {
     loop_result r;
     int bad = 0;
+    use_firmware_root(); /* the configuration that converges in both precisions */
     run_loop(1, EX1_TICKS, print_checkpoint, 0, &r);
     bad |= r.status != FC_OK || r.ticks_run != EX1_TICKS;
     run_loop(2, EX2_TICKS, print_checkpoint, 0, &r);
@@ -255,11 +270,11 @@ int main(void)
 static void check_loop(int ex, int ticks)
 {
     loop_result r;
-    const int xfail = ex == 2 && EX2_XFAIL;
+    const int xfail = ex == 2 && EX2_XFAIL && g_root_mode == FC_ROOT_EXACT;
     run_loop(ex, ticks, NULL, ex == 2 ? EX2_PROBE_TICKS : 0, &r);
-    printf("  example %d (%s, %.0f s): %d ticks, %s, tail max |y_i - y_r| = %.3e %.3e %.3e, "
+    printf("  example %d (%s, %s root, %.0f s): %d ticks, %s, tail max |y_i - y_r| = %.3e %.3e %.3e, "
            "jumps %ld %ld %ld\n",
-           ex, PREC, ticks * DT, r.ticks_run, fc_status_name(r.status), r.tail_err[0], r.tail_err[1],
+           ex, PREC, g_root_mode == FC_ROOT_EXACT ? "exact" : "firmware", ticks * DT, r.ticks_run, fc_status_name(r.status), r.tail_err[0], r.tail_err[1],
            r.tail_err[2], r.jumps[0], r.jumps[1], r.jumps[2]);
     if (ex == 2)
         printf("  example 2 (%s): |y_i - y_r| at 600 s = %.3e %.3e %.3e\n", PREC, r.probe_err[0],
@@ -297,6 +312,21 @@ static void check_loop(int ex, int ticks)
 
 static void test_example1_500s_converges(void) { check_loop(1, EX1_TICKS); }
 static void test_example2_800s_converges(void) { check_loop(2, EX2_TICKS); }
+/* The firmware root converges on both examples in both precisions. */
+static void test_firmware_root_example1(void)
+{
+    use_firmware_root();
+    check_loop(1, EX1_TICKS);
+    g_root_mode = FC_ROOT_EXACT;
+    g_root_eps = (fc_real)1e-3;
+}
+static void test_firmware_root_example2(void)
+{
+    use_firmware_root();
+    check_loop(2, EX2_TICKS);
+    g_root_mode = FC_ROOT_EXACT;
+    g_root_eps = (fc_real)1e-3;
+}
 
 /* the workspace the loops use is enough, and the capacities hold the examples */
 static void test_workspace_fits(void)
@@ -317,6 +347,8 @@ int main(void)
     RUN(test_workspace_fits);
     RUN(test_example1_500s_converges);
     RUN(test_example2_800s_converges);
+    RUN(test_firmware_root_example1);
+    RUN(test_firmware_root_example2);
     return tu_summary();
 }
 #endif
