@@ -7,51 +7,17 @@
 
 #include "pyfc/fc.h"
 #include "test_util.h"
+#include "../examples/firmware/fw_config.h"
 
 #define R(x) ((fc_real)(x))
 #define N_AG 3
 
 static fc_real work[200000];
 
+/* The paper's Example 1, agent i: the configuration the firmware example runs. */
 static void example1_config(fc_agent_config *c, int i)
 {
-    static const fc_real cc[N_AG][2] = {{R(0.15), R(0.05)}, {R(0.35), R(0.01)}, {R(0.35), R(0.01)}};
-    static const fc_real mm[N_AG] = {R(0.5), R(0.25), R(0.25)}, pp[N_AG] = {R(0.1), R(0.08), R(0.08)};
-    static const fc_real lam0[N_AG][2] = {{R(0), R(0.2)}, {R(0), R(0.2)}, {R(0.2), R(0.2)}};
-    memset(c, 0, sizeof *c);
-    c->order = 2;
-    c->n_slots = 2;
-    c->power[0] = 3;
-    for (int q = 0; q < 2; q++) {
-        c->c[q] = cc[i][q];
-        c->gamma[q] = c->gamma_nb[q] = q == 1 ? R(3) : R(1);
-        c->chi[q] = R(0.01);
-        c->eta[q] = R(1);
-        c->eps_bar[q] = R(0.01);
-        c->lambda0[q] = lam0[i][q];
-    }
-    c->m = mm[i];
-    c->p = pp[i];
-    c->kappa = R(0.01);
-    c->delta = R(0.1);
-    c->root_mode = FC_ROOT_EXACT;
-    c->root_eps = R(1e-3);
-    c->phi_max = R(10);
-    fc_real centres[5 * 2], sigmas[5 * 2];
-    for (int w = 0; w < 5; w++)
-        for (int k = 0; k < 2; k++) {
-            centres[w * 2 + k] = R(2 - w);
-            sigmas[w * 2 + k] = R(2);
-        }
-    c->has_fls[1] = 1;
-    CHECK(fc_fuzzy_init(&c->fls[1], 2, 5, centres, sigmas) == FC_OK);
-    for (int w = 0; w < 5; w++)
-        c->theta0[1][w] = R(0.2);
-    c->quantizer.kind = FC_QUANT_HYSTERESIS;
-    c->quantizer.reading = FC_HYST_RELAY;
-    c->quantizer.u_min = R(0.01);
-    c->quantizer.rho = R(0.9) / R(1.1);
-    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+    CHECK(fw_example1_config(c, i) == FC_OK);
 }
 
 static void test_init_rejects_each_bad_parameter(void)

@@ -1,8 +1,8 @@
 /* fw_config.h - the configurations shared by the firmware (main.c), the host
  * vector generator (host_vectors.c) and the host benchmark (host_bench.c).
  *
- *   fw_example1_config(c, i)   agent i (0-based) of the paper's Example 1, as
- *                              c_core/tests/test_agent.c:example1_config
+ *   fw_example1_config(c, i)   agent i (0-based) of the paper's Example 1 (also
+ *                              used by c_core/tests/test_agent.c)
  *   fw_example2_agent1_config  agent 1 of Example 2 (n = 3), phi_max = 10
  *
  * Header-only (static functions) so that each program compiles it unchanged
