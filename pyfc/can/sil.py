@@ -30,6 +30,8 @@ from .master import Master, assemble
 from .node import LinkConfig, Node
 from .transport import open_bus, parse
 
+MASTER_SILENCE_S = 120.0  # an agent gives up when the bus has been silent this long
+
 
 def _scenario(cfg: dict):
     sc = scenario_mod.load(cfg["scenario"])
@@ -47,6 +49,7 @@ def agent_main(path: str) -> int:
     print("ready", flush=True)
     synced: set[int] = set()
     failure = None
+    last_heard = time.monotonic()
     try:
         for k in range(steps):
             deadline = None
@@ -58,9 +61,10 @@ def agent_main(path: str) -> int:
                     break
                 m = bus.recv(timeout=0.05 if deadline is not None else 5.0)
                 if m is None:
-                    if deadline is None and time.monotonic() > cfg.get("give_up_at", float("inf")):
-                        raise TimeoutError("no SYNC from the master")
+                    if deadline is None and time.monotonic() - last_heard > MASTER_SILENCE_S:
+                        raise TimeoutError(f"nothing from the master for {MASTER_SILENCE_S:g} s")
                     continue
+                last_heard = time.monotonic()
                 try:
                     d = codec.decode(m)
                 except FrameError:
