@@ -2,6 +2,7 @@
 
     python docs/tools/sweep.py                 # every variant of both tables
     python docs/tools/sweep.py example2 "root_mode='smooth', root_eps=0.03"
+    python docs/tools/sweep.py example1 "q='hysteresis', quantizer_reading='literal'"
 
 Each variant overrides [controller] keys of a shipped scenario (q= picks the
 quantizer) and prints tail max |y - y_r| per agent, max |u|, jumps, and when
@@ -31,7 +32,11 @@ def run(name: str, spec: str) -> str:
     overrides = eval(f"dict({spec})", {"__builtins__": {"dict": dict}})  # noqa: S307 - a developer tool
     quantizers = [overrides.pop("q")] if "q" in overrides else ["hysteresis", "log", "none"]
     data = tomllib.loads((resources.files("pyfc.scenarios") / f"{name}.toml").read_text())
-    data["controller"].update(overrides)
+    for key, value in overrides.items():  # quantizer_<key> goes to [quantizer], the rest to [controller]
+        if key.startswith("quantizer_"):
+            data["quantizer"][key[len("quantizer_"):]] = value
+        else:
+            data["controller"][key] = value
     sc = scenario.parse(copy.deepcopy(data), f"{name} + {spec}")
     lines = []
     for q in quantizers:
