@@ -20,6 +20,7 @@ ROOT = os.path.dirname(HERE)
 INCLUDE = os.path.join(ROOT, "c_core", "include")
 SRC = os.path.join(ROOT, "c_core", "src")
 UMBRELLA = os.path.join(INCLUDE, "pyfc", "fc.h")
+SPEED_H = os.path.join(HERE, "_speed.h")  # benchmark loops (pyfc bench), not part of c_core
 
 
 def _preprocessor() -> list[str]:
@@ -47,18 +48,22 @@ def cdef_source() -> str:
         m = re.fullmatch(r'"(FC_[A-Z0-9_]+)" \(*\s*(0[xX][0-9A-Fa-f]+|\d+)[uU]?\s*\)*', line.strip())
         if m:
             defines.append(f"#define {m.group(1)} {m.group(2)}")
-    return decls + "\n" + "\n".join(defines) + "\n"
+    # the benchmark helpers: their header without its #include of fc.h
+    speed = _run(_preprocessor() + ["-DPYFC_SPEED_CDEF", SPEED_H])
+    return decls + "\n" + "\n".join(defines) + "\n" + speed
 
 
 ffibuilder = FFI()
 ffibuilder.cdef(cdef_source())
 ffibuilder.set_source(
     "pyfc._core",
-    '#include "pyfc/fc.h"\n',
-    sources=sorted(os.path.join("c_core", "src", f) for f in os.listdir(SRC) if f.endswith(".c")),
-    include_dirs=[INCLUDE],
+    '#include "pyfc/fc.h"\n#include "_speed.h"\n',
+    sources=sorted(os.path.join("c_core", "src", f) for f in os.listdir(SRC) if f.endswith(".c"))
+    + [os.path.join("pyfc", "_speed.c")],
+    include_dirs=[INCLUDE, HERE],
     # rebuild every object when a header changes (setuptools tracks only the .c files)
-    depends=sorted(os.path.join(d, f) for d in (os.path.join(INCLUDE, "pyfc"), SRC) for f in os.listdir(d) if f.endswith(".h")),
+    depends=sorted(os.path.join(d, f) for d in (os.path.join(INCLUDE, "pyfc"), SRC) for f in os.listdir(d) if f.endswith(".h"))
+    + [os.path.join("pyfc", "_speed.h")],
     extra_compile_args=["-O2"],
     libraries=["m"],
 )

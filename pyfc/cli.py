@@ -196,6 +196,11 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from . import bench
+    return bench.main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pyfc", description="Adaptive fuzzy consensus control with quantized inputs.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -248,6 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=cmd_scenarios)
+    b = sub.add_parser("bench", help="time the controller step and the closed loop (C, cffi, numpy, scipy)")
+    b.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    b.add_argument("--quick", action="store_true", help="a short run (< 10 s), less precise")
+    b.set_defaults(func=cmd_bench)
     return p
 
 

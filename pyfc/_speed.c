@@ -1,0 +1,160 @@
+/* _speed.c - C loops for the benchmark suite (see _speed.h). Not part of c_core. */
+#include <math.h>
+#include <stddef.h>
+
+#include "_speed.h"
+
+#ifdef FC_REAL_FLOAT
+#define SP_EXP expf
+#define SP_TANH tanhf
+#define SP_SQRT sqrtf
+#define SP_CBRT cbrtf
+#else
+#define SP_EXP exp
+#define SP_TANH tanh
+#define SP_SQRT sqrt
+#define SP_CBRT cbrt
+#endif
+
+int pyfc_speed_agent_steps(fc_agent *a, const fc_real *x, const fc_real *x_nb, const fc_real *a_nb,
+                           fc_real mu, const fc_real *yr, fc_real dt, fc_real *work, size_t work_len,
+                           long k, fc_agent_output *out)
+{
+    (void)dt; /* eval does not advance: dt is the step's, kept for a uniform signature */
+    for (long i = 0; i < k; i++) {
+        fc_status st = fc_agent_eval(a, x, x_nb, a_nb, mu, yr, work, work_len, out);
+        if (st != FC_OK)
+            return (int)st;
+    }
+    return (int)FC_OK;
+}
+
+int pyfc_speed_agent_steps_advancing(fc_agent *a, const fc_real *x, const fc_real *x_nb,
+                                     const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real dt,
+                                     fc_real *work, size_t work_len, long k, fc_agent_output *out)
+{
+    for (long i = 0; i < k; i++) {
+        fc_status st = fc_agent_step(a, x, x_nb, a_nb, mu, yr, dt, work, work_len, out);
+        if (st != FC_OK)
+            return (int)st;
+    }
+    return (int)FC_OK;
+}
+
+int pyfc_speed_fuzzy(const fc_fuzzy *f, const fc_real *x, long k, fc_real *phi, fc_real *jac)
+{
+    fc_real xv[FC_MAX_FLS_INPUTS];
+    const int n = f->n_inputs;
+    if (n < 1 || n > FC_MAX_FLS_INPUTS)
+        return (int)FC_E_FUZZY_INPUTS;
+    for (int j = 0; j < n; j++)
+        xv[j] = x[j];
+    for (long i = 0; i < k; i++) {
+        xv[0] = x[0] + (fc_real)(i & 15) * (fc_real)1e-6;
+        fc_status st = fc_fuzzy_eval(f, xv, phi, jac);
+        if (st != FC_OK)
+            return (int)st;
+    }
+    return (int)FC_OK;
+}
+
+int pyfc_speed_can(const fc_can_codec *c, const fc_real *values, int n_values, long k,
+                   fc_can_message *msg)
+{
+    fc_can_frame fr;
+    for (long i = 0; i < k; i++) {
+        fc_status st = fc_can_pack_state(c, 1, 0, values, n_values, (uint8_t)(i & 0xFF), &fr);
+        if (st != FC_OK)
+            return (int)st;
+        st = fc_can_unpack(c, &fr, msg);
+        if (st != FC_OK)
+            return (int)st;
+    }
+    return (int)FC_OK;
+}
+
+int pyfc_speed_closed_loop(fc_agent *agents, int n, int max_slots, const int *nb_index,
+                           const fc_real *nb_weight, const fc_real *mu, const fc_plant *plant,
+                           int substeps, fc_real *x, const fc_real *yr, long yr_stride, fc_real dt,
+                           long ticks, fc_real *work, size_t work_len, fc_real *u, fc_real *qu,
+                           fc_real *x_traj, fc_real *u_traj, fc_real *qu_traj, long *ticks_done,
+                           int *failed)
+{
+    if (ticks_done)
+        *ticks_done = 0;
+    if (failed)
+        *failed = -1;
+    if (!agents || !plant || !x || !yr || !work || !u || !qu || n < 1)
+        return (int)FC_E_NULL;
+    const int order = agents[0].cfg.order;
+    const size_t m = (size_t)n * (size_t)order;
+    if (work_len < 4 * m)
+        return (int)FC_E_WORKSPACE;
+    fc_real *plant_work = work + (work_len - 4 * m);
+    const size_t ctrl_len = work_len - 4 * m;
+    if (x_traj)
+        for (size_t j = 0; j < m; j++)
+            x_traj[j] = x[j];
+    for (long k = 0; k < ticks; k++) {
+        const fc_real t = (fc_real)k * dt;
+        int who = -1;
+        fc_status st = fc_network_step(agents, n, max_slots, x, nb_index, nb_weight, mu,
+                                       yr + k * yr_stride, dt, work, ctrl_len, u, qu, &who);
+        if (st != FC_OK) {
+            if (failed)
+                *failed = who;
+            return (int)st;
+        }
+        st = fc_plant_rk4(plant, n, t, dt, substeps, x, qu, plant_work);
+        if (st != FC_OK) {
+            if (failed)
+                *failed = -2;
+            return (int)st;
+        }
+        if (u_traj)
+            for (int i = 0; i < n; i++)
+                u_traj[(size_t)k * (size_t)n + (size_t)i] = u[i];
+        if (qu_traj)
+            for (int i = 0; i < n; i++)
+                qu_traj[(size_t)k * (size_t)n + (size_t)i] = qu[i];
+        if (x_traj)
+            for (size_t j = 0; j < m; j++)
+                x_traj[(size_t)(k + 1) * m + j] = x[j];
+        if (ticks_done)
+            *ticks_done = k + 1;
+    }
+    return (int)FC_OK;
+}
+
+void pyfc_speed_floor_counts(int n, int *out)
+{
+    if (n < 1)
+        n = 1;
+    out[0] = 5;                          /* exp: M = 5 rules of the last step's basis */
+    out[1] = n;                          /* tanh: one per stage */
+    out[2] = (n >= 2) ? 4 * n - 2 : 2;   /* sqrt: s_1 + 4 per stage q >= 2 + the control */
+    out[3] = n - 1;                      /* cbrt: one per virtual controller */
+}
+
+/* volatile: the compiler cannot fold the arguments or hoist the calls */
+static volatile fc_real speed_seed = (fc_real)0.25;
+
+double pyfc_speed_floor(int n, long k)
+{
+    int cnt[4];
+    pyfc_speed_floor_counts(n, cnt);
+    const fc_real s0 = speed_seed;
+    fc_real acc = (fc_real)0;
+    for (long i = 0; i < k; i++) {
+        const fc_real d = s0 + (fc_real)(i & 255) * (fc_real)1e-7; /* in [0.25, 0.25003) */
+        for (int j = 0; j < cnt[0]; j++)
+            acc += SP_EXP(-d * (fc_real)(j + 1)); /* the shifted exponents, <= 0 */
+        for (int j = 0; j < cnt[1]; j++)
+            acc += SP_TANH(d * (fc_real)(j + 1));
+        for (int j = 0; j < cnt[2]; j++)
+            acc += SP_SQRT((fc_real)1 + d * (fc_real)(j + 1));
+        for (int j = 0; j < cnt[3]; j++)
+            acc += SP_CBRT(-d * (fc_real)(j + 1));
+    }
+    return (double)acc;
+}

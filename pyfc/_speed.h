@@ -1,0 +1,71 @@
+/* _speed.h - C loops for the benchmark suite (pyfc bench, tests/benchmarks).
+ *
+ * Not part of the firmware core (c_core/): these helpers only call the core's
+ * public API in a loop, so that one cffi call measures K steps and the cost of
+ * crossing from Python into C shows up separately.
+ *
+ * pyfc/_build_core.py preprocesses this header with -DPYFC_SPEED_CDEF and
+ * appends the result to the cffi cdef: below the guard there must be nothing
+ * but declarations in the core's own types (no system headers). */
+#ifndef PYFC_SPEED_H
+#define PYFC_SPEED_H
+
+#ifndef PYFC_SPEED_CDEF
+#include "pyfc/fc.h"
+#endif
+
+/* k evaluations of fc_agent_eval at fixed inputs (the estimates do not move,
+ * so every iteration does the same work); *out holds the last. Returns the
+ * first non-OK status, or FC_OK. */
+int pyfc_speed_agent_steps(fc_agent *a, const fc_real *x, const fc_real *x_nb, const fc_real *a_nb,
+                           fc_real mu, const fc_real *yr, fc_real dt, fc_real *work, size_t work_len,
+                           long k, fc_agent_output *out);
+
+/* k full fc_agent_step calls at fixed inputs (estimates and quantizer advance). */
+int pyfc_speed_agent_steps_advancing(fc_agent *a, const fc_real *x, const fc_real *x_nb,
+                                     const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real dt,
+                                     fc_real *work, size_t work_len, long k, fc_agent_output *out);
+
+/* k evaluations of the fuzzy basis with its Jacobian at x (the input moves
+ * by a tiny amount each time so the calls are not identical). */
+int pyfc_speed_fuzzy(const fc_fuzzy *f, const fc_real *x, long k, fc_real *phi, fc_real *jac);
+
+/* k rounds of fc_can_pack_state (agent 1, part 0, n_values values) followed
+ * by fc_can_unpack of the frame; *msg holds the last decoded message. */
+int pyfc_speed_can(const fc_can_codec *c, const fc_real *values, int n_values, long k,
+                   fc_can_message *msg);
+
+/* The closed loop of a network, all in C, `ticks` control periods:
+ *   t = tick * dt;  fc_network_step(...);  fc_plant_rk4(plant, n, t, dt, substeps, x, qu, ...)
+ * exactly the arithmetic of pyfc.sim.simulate (same calls, same order).
+ * x[n][order] is advanced in place. yr: ticks rows of order+1 reference
+ * derivatives, row i at yr + i * yr_stride (yr_stride 0: one constant row).
+ * x_traj ((ticks+1) * n * order), u_traj, qu_traj (ticks * n) may be NULL.
+ * work: max(agent workspace) + 4 * n * order fc_real. Returns the status;
+ * *ticks_done counts completed ticks and *failed the failing agent (-1: none,
+ * -2: the plant). */
+int pyfc_speed_closed_loop(fc_agent *agents, int n, int max_slots, const int *nb_index,
+                           const fc_real *nb_weight, const fc_real *mu, const fc_plant *plant,
+                           int substeps, fc_real *x, const fc_real *yr, long yr_stride, fc_real dt,
+                           long ticks, fc_real *work, size_t work_len, fc_real *u, fc_real *qu,
+                           fc_real *x_traj, fc_real *u_traj, fc_real *qu_traj, long *ticks_done,
+                           int *failed);
+
+/* The transcendental floor of one controller step of order n (2..4), k times:
+ * the same number of exp, tanh, sqrt and cbrt calls (float build: expf,
+ * tanhf, sqrtf, cbrtf) as fc_agent_eval + the control make for the
+ * configurations of the shipped scenarios (fuzzy basis of M = 5 rules at the
+ * last step only, phi_max > 0, exact odd root with p = 3):
+ *   exp  M          (fuzzy_jets: one per rule)
+ *   tanh n          (one robust term per stage)
+ *   sqrt 4 n - 2    (s_1; per stage q >= 2: the reported varphi, the cap's
+ *                    varphi, S_q and varphi again for the tanh gain; the control)
+ *   cbrt n - 1      (one odd root per virtual controller)
+ * n = 2: 5 exp, 2 tanh, 6 sqrt, 1 cbrt;  n = 3: 5 exp, 3 tanh, 10 sqrt, 2 cbrt.
+ * Returns a checksum (keeps the calls from being optimised away). */
+double pyfc_speed_floor(int n, long k);
+
+/* The counts pyfc_speed_floor uses: out[0..3] = exp, tanh, sqrt, cbrt. */
+void pyfc_speed_floor_counts(int n, int *out);
+
+#endif /* PYFC_SPEED_H */
