@@ -4,7 +4,8 @@ An independent second implementation of the fixed-step loop that ``pyfc.sim.simu
 runs in C, for the benchmark suite: the same controller (the design of spec §3 with the
 soft cap varphi/(1 + varphi/phi_max) of the scenario on the robust terms, the exact odd
 root alpha_1 = cbrt(alphabar_1 / 4)), the hysteresis or logarithmic quantizer of
-:class:`pyfc.reference.QuantizerRef` (or none), and the same classical RK4 plant step.
+:class:`pyfc.reference.QuantizerRef` (or none), and the plant as the project's
+:class:`pyfc.plants.StrictFeedbackPlant` (its numpy RK4).
 No derivative is taken numerically: every partial of alpha_1 is written out.
 
 :func:`continuous_rhs` is the same controller without sampling and without quantization,
@@ -17,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from .plants import StrictFeedbackPlant
 from .quantizer import rho_from_delta
 from .reference.quantizer import QuantizerRef
 
@@ -137,26 +139,17 @@ def control(P: Example1Params, x: np.ndarray, lam: np.ndarray, theta: np.ndarray
     return u, np.stack([lamdot1, lamdot2], axis=1), thetadot
 
 
-def plant_deriv(P: Example1Params, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-    d = P.dist_amplitude * np.cos(P.dist_omega * t)
-    dx = np.empty_like(x)
-    dx[:, 0] = x[:, 1] * x[:, 1] * x[:, 1]
-    dx[:, 1] = u - x[:, 0] * np.sin(x[:, 1]) + d
-    return dx
+def example1_plant(P: Example1Params) -> StrictFeedbackPlant:
+    """The Example 1 plant as the general strict-feedback form (its numpy RK4):
+    x1' = x2^3, x2' = u - x1 sin(x2) + A cos(w t)."""
 
+    def f(t, x):
+        return np.stack([np.zeros(len(x)), -x[:, 0] * np.sin(x[:, 1])], axis=1)
 
-def rk4(P: Example1Params, t: float, dt: float, substeps: int, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Classical RK4 with u held, the stages in the order of fc_plant_rk4."""
-    h = dt / substeps
-    y = x.copy()
-    for s in range(substeps):
-        ts = t + s * h
-        k1 = plant_deriv(P, ts, y, u)
-        k2 = plant_deriv(P, ts + 0.5 * h, y + 0.5 * h * k1, u)
-        k3 = plant_deriv(P, ts + 0.5 * h, y + 0.5 * h * k2, u)
-        k4 = plant_deriv(P, ts + h, y + h * k3, u)
-        y = y + h / 6.0 * ((k1 + 2.0 * k2 + 2.0 * k3) + k4)
-    return y
+    def d(t, x):
+        return np.stack([np.zeros(len(x)), np.full(len(x), P.dist_amplitude * np.cos(P.dist_omega * t))], axis=1)
+
+    return StrictFeedbackPlant(2, [3], f=f, d=d)
 
 
 def _quantizers(sc, kind: str):
@@ -171,6 +164,7 @@ def simulate(sc, duration: float | None = None, dt: float | None = None, quantiz
 
     Returns {"t" (T+1,), "x" (T+1, N, 2), "u" (T, N), "qu" (T, N), "lam" (T+1, N, 2), "theta" (T+1, N, M)}."""
     P = Example1Params.from_scenario(sc)
+    plant = example1_plant(P)
     kind = quantizer or sc.configs[0].quantizer.kind
     dt = sc.dt if dt is None else float(dt)
     steps = int(round((sc.duration if duration is None else float(duration)) / dt))
@@ -191,7 +185,7 @@ def simulate(sc, duration: float | None = None, dt: float | None = None, quantiz
         qu = u if quants is None else np.array([q.step(ui) for q, ui in zip(quants, u)])
         lam = lam + dt * lamdot
         theta = theta + dt * thetadot
-        x = rk4(P, t, dt, sc.substeps, x, qu)
+        x = plant.advance(t, dt, sc.substeps, x, qu)
         X[k + 1], LAM[k + 1], TH[k + 1], U[k], QU[k] = x, lam, theta, u, qu
     return {"t": np.arange(steps + 1) * dt, "x": X, "u": U, "qu": QU, "lam": LAM, "theta": TH}
 
@@ -199,6 +193,7 @@ def simulate(sc, duration: float | None = None, dt: float | None = None, quantiz
 def continuous_rhs(sc):
     """(f, y0) of the continuous, unquantized closed loop: y = [x (N*2), lambda (N*2), theta (N*M)]."""
     P = Example1Params.from_scenario(sc)
+    plant = example1_plant(P)
     N, M = sc.n_agents, P.theta0.shape[1]
     ref = sc.reference
     y0 = np.concatenate([np.asarray(sc.x0, dtype=float).ravel(), P.lam0.ravel(), P.theta0.ravel()])
@@ -208,6 +203,6 @@ def continuous_rhs(sc):
         lam = y[2 * N: 4 * N].reshape(N, 2)
         theta = y[4 * N:].reshape(N, M)
         u, lamdot, thetadot = control(P, x, lam, theta, ref.derivatives(t, 2))
-        return np.concatenate([plant_deriv(P, t, x, u).ravel(), lamdot.ravel(), thetadot.ravel()])
+        return np.concatenate([plant.deriv(t, x, u).ravel(), lamdot.ravel(), thetadot.ravel()])
 
     return f, y0
