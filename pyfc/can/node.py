@@ -17,7 +17,7 @@ import numpy as np
 
 from ..agent import Agent
 from ..plants import ExamplePlant
-from .codec import Codec, FrameError, counter_tick, parts
+from .codec import Codec, Decoded, FrameError, counter_tick, parts
 from .faults import Faults, Transmitter
 from .link import LinkTable
 
@@ -81,20 +81,21 @@ class Node:
             self.last_sent, self.last_sent_tick = self.x.copy(), k
 
     # -- 2. receive -------------------------------------------------------
-    def absorb(self, msg: can.Message, k: int) -> None:
+    def absorb(self, msg: can.Message, k: int) -> Decoded | None:
+        """Takes one received frame; returns what it carried (None if it failed its checks)."""
         self.rx["frames"] += 1
         try:
             d = self.codec.decode(msg)
         except FrameError as exc:
             self.rx[exc.reason] = self.rx.get(exc.reason, 0) + 1
-            return
+            return None
         if d.kind == "sync":
             self.rx["sync"] += 1
         elif d.kind == "reference":
             tick = counter_tick(d.counter, k + 1)
             if tick <= self.ref_tick:
                 self.rx["stale_reference"] += 1
-                return
+                return d
             self.ref_pending.setdefault(tick, {})[d.part] = d.values
             self.rx["reference"] += 1
         elif d.agent == self.id:
@@ -105,6 +106,7 @@ class Node:
             self.rx["not_neighbour"] += 1
         else:
             self.links.accept(d.agent, d.part, d.counter, d.values, k)
+        return d
 
     def has_all(self, k: int) -> bool:
         """All that tick k needs has arrived (for the lockstep wait)."""

@@ -45,7 +45,6 @@ def agent_main(path: str) -> int:
     steps, dt, wait = cfg["steps"], cfg["dt"], cfg["wait"]
     bus = open_bus(cfg["bus"])
     node = Node(sc, cfg["index"], bus, LinkConfig(**cfg["link"]), Faults(**cfg["faults"]).validate(), steps, dt)
-    codec = Codec(node.codec.state_lsb, node.codec.reference_lsb)
     print("ready", flush=True)
     synced: set[int] = set()
     failure = None
@@ -65,13 +64,9 @@ def agent_main(path: str) -> int:
                         raise TimeoutError(f"nothing from the master for {MASTER_SILENCE_S:g} s")
                     continue
                 last_heard = time.monotonic()
-                try:
-                    d = codec.decode(m)
-                except FrameError:
-                    d = None
+                d = node.absorb(m, k)
                 if d is not None and d.kind == "sync":
                     synced.add(counter_tick(d.counter, k + 1))
-                node.absorb(m, k)
             node.step(k)
     except Exception as exc:  # reported to the master in the record
         failure = f"agent {node.id} at tick {k}: {exc}"
