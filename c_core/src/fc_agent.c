@@ -630,15 +630,23 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
     out->u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
     out->qu = out->u;
 
-    /* ---- adaptive-law rates at the sampled point */
-    int finite = FC_IS_FINITE(out->u);
-    for (int l = 0; l < n; l++) {
-        finite &= FC_IS_FINITE(out->lambda_dot[l]);
+    /* ---- every entry the configuration does not use reads 0 */
+    for (int l = 0; l < FC_MAX_ORDER; l++) {
+        if (l >= n)
+            out->e[l] = out->abar[l] = out->lambda_dot[l] = FC_R(0);
+        if (l >= n - 1)
+            out->alpha[l] = out->phi[l] = out->known[l] = FC_R(0);
         for (int m = 0; m < FC_MAX_RULES; m++) {
             out->theta_dot[l][m] = FC_R(0);
             for (int b = 0; b < FC_MAX_NEIGHBOURS; b++)
                 out->theta_nb_dot[b][l][m] = FC_R(0);
         }
+    }
+
+    /* ---- adaptive-law rates at the sampled point */
+    int finite = FC_IS_FINITE(out->u);
+    for (int l = 0; l < n; l++) {
+        finite &= FC_IS_FINITE(out->lambda_dot[l]);
         if (!c->has_fls[l])
             continue;
         const fc_real om = J(&w, G_OMEGA, l)[0];
@@ -655,18 +663,6 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
                 }
             }
     }
-    for (int l = n; l < FC_MAX_ORDER; l++) {
-        out->e[l] = out->alpha[l] = out->abar[l] = out->phi[l] = out->known[l] = out->lambda_dot[l] = FC_R(0);
-        for (int m = 0; m < FC_MAX_RULES; m++) {
-            out->theta_dot[l][m] = FC_R(0);
-            for (int b = 0; b < FC_MAX_NEIGHBOURS; b++)
-                out->theta_nb_dot[b][l][m] = FC_R(0);
-        }
-    }
-    for (int l = n - 1; l < FC_MAX_ORDER; l++)
-        out->alpha[l] = out->phi[l] = FC_R(0);
-    for (int l = n - 1; l < FC_MAX_ORDER; l++)
-        out->known[l] = FC_R(0);
     return finite ? FC_OK : FC_E_NONFINITE_RESULT;
 }
 
