@@ -16,6 +16,8 @@ from .quantizer import KINDS, READINGS, rho_from_delta
 MAX_ORDER = lib.FC_MAX_ORDER
 MAX_SLOTS = lib.FC_MAX_NEIGHBOURS
 ROOT_MODES = {"exact": lib.FC_ROOT_EXACT, "smooth": lib.FC_ROOT_SMOOTH}
+# how fc_agent evaluates the design: the closed form where it applies, or the jets (docs/performance.md)
+KERNELS = {"auto": lib.FC_KERNEL_AUTO, "jets": lib.FC_KERNEL_JETS, "closed": lib.FC_KERNEL_CLOSED}
 
 
 @dataclasses.dataclass
@@ -53,6 +55,7 @@ class AgentConfig:
     root_mode: str = "exact"  # or "smooth" (root_eps)
     root_eps: float = 1e-3
     phi_max: float = 10.0  # soft cap on varphi in the robust terms; 0 = the literal design
+    kernel: str = "auto"  # "closed" (n <= 3, a basis at the last step only), "jets" (any), "auto"
     quantizer: QuantizerSpec = dataclasses.field(default_factory=QuantizerSpec)
 
     def per_step(self, name: str, default: float) -> np.ndarray:
@@ -112,6 +115,9 @@ def _fill_config(cfg: AgentConfig, n_slots: int):
         raise ValueError(f"root_mode must be one of {sorted(ROOT_MODES)}, got {cfg.root_mode!r}")
     c.root_mode, c.root_eps = ROOT_MODES[cfg.root_mode], float(cfg.root_eps)
     c.phi_max = float(cfg.phi_max)
+    if cfg.kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {sorted(KERNELS)}, got {cfg.kernel!r}")
+    c.kernel = KERNELS[cfg.kernel]
     fls = [None] * n if cfg.fls is None else list(cfg.fls)
     if len(fls) != n:
         raise ValueError(f"fls must have one entry (a FuzzyBasis or None) per step: {n}, got {len(fls)}")
@@ -149,6 +155,11 @@ class Agent:
         self._work = np.empty(max(1, lib.fc_agent_workspace_size(self._a)))
         self._work_c = ffi.from_buffer("fc_real[]", self._work)
         self._out = ffi.new("fc_agent_output *")
+
+    @property
+    def kernel(self) -> str:
+        """The kernel init chose: "closed" or "jets"."""
+        return {lib.FC_KERNEL_JETS: "jets", lib.FC_KERNEL_CLOSED: "closed"}[self._a.kernel]
 
     @property
     def workspace_size(self) -> int:

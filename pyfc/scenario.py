@@ -13,7 +13,7 @@ from importlib import resources
 
 import numpy as np
 
-from .agent import AgentConfig, QuantizerSpec
+from .agent import KERNELS, AgentConfig, QuantizerSpec
 from .fuzzy import FuzzyBasis
 from .graph import Graph
 from .plants import ExamplePlant, StrictFeedbackPlant
@@ -188,7 +188,7 @@ _STATUS_KEY = {
     "FC_E_AGENT_POWER": "powers", "FC_E_AGENT_C": "c", "FC_E_AGENT_M": "m", "FC_E_AGENT_P": "p",
     "FC_E_AGENT_GAMMA": "gamma", "FC_E_AGENT_CHI": "chi", "FC_E_AGENT_ETA": "eta",
     "FC_E_AGENT_EPS_BAR": "eps_bar", "FC_E_AGENT_KAPPA": "kappa", "FC_E_AGENT_DELTA": "delta",
-    "FC_E_AGENT_ROOT_EPS": "root_eps", "FC_E_AGENT_PHI_MAX": "phi_max", "FC_E_AGENT_LAMBDA0": "lambda0",
+    "FC_E_AGENT_ROOT_EPS": "root_eps", "FC_E_AGENT_PHI_MAX": "phi_max", "FC_E_AGENT_KERNEL": "kernel", "FC_E_AGENT_LAMBDA0": "lambda0",
     "FC_E_AGENT_THETA0": "fuzzy.theta0", "FC_E_AGENT_SLOTS": "order",
 }
 
@@ -261,6 +261,9 @@ def parse(data: dict, source: str) -> Scenario:
         c.fail("phi_max", "must be >= 0 (0: no cap)")
     if root_mode not in ("smooth", "exact"):
         c.fail("root_mode", f"must be 'smooth' or 'exact', got {root_mode!r}")
+    kernel = c.get("kernel", "auto", kind=str)
+    if kernel not in KERNELS:
+        c.fail("kernel", f"must be one of {', '.join(sorted(KERNELS))}, got {kernel!r}")
     fz = c.sub("fuzzy", required=False)
     fls = [None] * n
     theta0 = [0.0] * n
@@ -331,7 +334,8 @@ def parse(data: dict, source: str) -> Scenario:
                           gamma=per_step["gamma"][i], gamma_nb=None if gamma_nb is None else gamma_nb[i],
                           chi=per_step["chi"][i], eta=per_step["eta"][i], eps_bar=per_step["eps_bar"][i],
                           kappa=kappa, fls=fls, theta0=theta0, lambda0=per_step["lambda0"][i],
-                          root_mode=root_mode, root_eps=root_eps, phi_max=phi_max, quantizer=QuantizerSpec(**qspec))
+                          root_mode=root_mode, root_eps=root_eps, phi_max=phi_max, kernel=kernel,
+                          quantizer=QuantizerSpec(**qspec))
         _check_agent(cfg, len(graph.neighbours(i)), i, c, source)
         configs.append(cfg)
     return Scenario(name, description, graph, configs, plant, reference, x0, duration, dt, substeps, paper, source)

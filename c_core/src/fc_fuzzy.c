@@ -56,29 +56,28 @@ fc_status fc_fuzzy_eval(const fc_fuzzy *f, const fc_real *x, fc_real *phi, fc_re
         if (s < lowest)
             lowest = s;
     }
-    /* Shift by the lowest exponent: the best rule weighs exp(0) = 1, so the sum is >= 1. */
-    fc_real weight[FC_MAX_RULES], sum = FC_R(0);
+    /* Shift by the lowest exponent: the best rule weighs exp(0) = 1, so the sum is >= 1.
+     * Nothing fails past this point, so phi is written in place. */
+    fc_real sum = FC_R(0);
     for (int w = 0; w < m; w++) {
-        weight[w] = FC_EXP(lowest - expo[w]);
-        sum += weight[w];
+        phi[w] = FC_EXP(lowest - expo[w]);
+        sum += phi[w];
     }
     const fc_real inv = FC_R(1) / sum;
     for (int w = 0; w < m; w++)
-        weight[w] *= inv;
+        phi[w] *= inv;
 
     if (jac) {
         /* d phi_w / d x_k = -phi_w (g_wk - sum_v phi_v g_vk),  g_wk = (x_k - c_wk) / sigma_wk^2 */
         for (int k = 0; k < n; k++) {
             fc_real mean = FC_R(0);
             for (int w = 0; w < m; w++)
-                mean += weight[w] * FC_R(2) * (x[k] - f->centre[w][k]) * f->half_inv_var[w][k];
+                mean += phi[w] * FC_R(2) * (x[k] - f->centre[w][k]) * f->half_inv_var[w][k];
             for (int w = 0; w < m; w++) {
                 fc_real g = FC_R(2) * (x[k] - f->centre[w][k]) * f->half_inv_var[w][k];
-                jac[w * n + k] = -weight[w] * (g - mean);
+                jac[w * n + k] = -phi[w] * (g - mean);
             }
         }
     }
-    for (int w = 0; w < m; w++)
-        phi[w] = weight[w];
     return FC_OK;
 }

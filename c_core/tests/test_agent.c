@@ -68,30 +68,69 @@ static void test_init_rejects_each_bad_parameter(void)
     CHECK(fc_agent_init(&a, &c) == FC_OK);
 }
 
-static void test_errors_lose_nothing(void)
+/* Every refused step leaves the agent as it was, with either kernel. */
+static void errors_lose_nothing(int kernel)
 {
     fc_agent_config c;
     fc_agent a, before;
     fc_agent_output o;
     example1_config(&c, 0);
+    c.kernel = kernel;
     CHECK(fc_agent_init(&a, &c) == FC_OK);
+    CHECK(a.kernel == kernel);
     const fc_real x[2] = {R(0.6), R(0.45)}, xnb[4] = {R(0.65), R(0.6), R(0.75), R(0.6)};
     const fc_real w[2] = {R(1), R(1)}, yr[3] = {R(2), R(0), R(0)};
     CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, sizeof work / sizeof work[0], &o) == FC_OK);
     memcpy(&before, &a, sizeof a);
     const size_t need = fc_agent_workspace_size(&a);
-    CHECK(need > 0 && need < sizeof work / sizeof work[0]);
-    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, need - 1, &o) == FC_E_WORKSPACE);
+    fc_real *wk = work;
+    if (kernel == FC_KERNEL_JETS) {
+        CHECK(need > 0 && need < sizeof work / sizeof work[0]);
+        CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, need - 1, &o) == FC_E_WORKSPACE);
+        CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), NULL, need, &o) == FC_E_NULL);
+    } else {
+        CHECK(need == 0);
+        wk = NULL; /* the closed kernel needs no workspace */
+    }
     fc_real xbad[2] = {(fc_real)NAN, R(0.45)};
-    CHECK(fc_agent_step(&a, xbad, xnb, w, R(1), yr, R(0.01), work, need, &o) == FC_E_NONFINITE_INPUT);
+    CHECK(fc_agent_step(&a, xbad, xnb, w, R(1), yr, R(0.01), wk, need, &o) == FC_E_NONFINITE_INPUT);
     const fc_real wbad[2] = {R(-1), R(1)};
-    CHECK(fc_agent_step(&a, x, xnb, wbad, R(1), yr, R(0.01), work, need, &o) == FC_E_AGENT_WEIGHT);
-    CHECK(fc_agent_step(&a, x, xnb, w, R(-1), yr, R(0.01), work, need, &o) == FC_E_AGENT_MU);
-    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0), work, need, &o) == FC_E_AGENT_DT);
+    CHECK(fc_agent_step(&a, x, xnb, wbad, R(1), yr, R(0.01), wk, need, &o) == FC_E_AGENT_WEIGHT);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(-1), yr, R(0.01), wk, need, &o) == FC_E_AGENT_MU);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0), wk, need, &o) == FC_E_AGENT_DT);
+    CHECK(fc_agent_step(&a, x, NULL, w, R(1), yr, R(0.01), wk, need, &o) == FC_E_NULL);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), NULL, R(0.01), wk, need, &o) == FC_E_NULL);
     CHECK(memcmp(&before, &a, sizeof a) == 0);
     /* and the exact workspace size suffices */
-    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), work, need, &o) == FC_OK);
+    CHECK(fc_agent_step(&a, x, xnb, w, R(1), yr, R(0.01), wk, need, &o) == FC_OK);
     CHECK(isfinite(o.u) && o.u * o.e[1] <= R(0));
+}
+
+static void test_errors_lose_nothing(void)
+{
+    errors_lose_nothing(FC_KERNEL_JETS);
+    errors_lose_nothing(FC_KERNEL_CLOSED);
+}
+
+/* The kernel request is validated: unknown values, and the closed form where it
+ * does not apply (a basis before the last step); AUTO falls back to the jets. */
+static void test_kernel_choice(void)
+{
+    fc_agent_config c;
+    fc_agent a;
+    example1_config(&c, 0);
+    CHECK(fc_agent_init(&a, &c) == FC_OK && a.kernel == FC_KERNEL_CLOSED);
+    c.kernel = 3;
+    CHECK(fc_agent_init(&a, &c) == FC_E_AGENT_KERNEL);
+    c.kernel = -1;
+    CHECK(fc_agent_init(&a, &c) == FC_E_AGENT_KERNEL);
+    example1_config(&c, 0);
+    c.has_fls[0] = 1;
+    CHECK(fw_fls(&c.fls[0], 1) == FC_OK);
+    CHECK(!fc_agent_closed_form_applies(&c));
+    CHECK(fc_agent_init(&a, &c) == FC_OK && a.kernel == FC_KERNEL_JETS && fc_agent_workspace_size(&a) > 0);
+    c.kernel = FC_KERNEL_CLOSED;
+    CHECK(fc_agent_init(&a, &c) == FC_E_AGENT_KERNEL);
 }
 
 static void test_example1_closed_loop_converges(void)
@@ -138,6 +177,7 @@ int main(void)
 {
     RUN(test_init_rejects_each_bad_parameter);
     RUN(test_errors_lose_nothing);
+    RUN(test_kernel_choice);
     RUN(test_example1_closed_loop_converges);
     return tu_summary();
 }

@@ -32,7 +32,7 @@ const unsigned char fc_sizeof_fc_real[sizeof(fc_real)] = {0};
 #include <string.h>
 
 /* an agent of order n, 2 slots, basis (5 rules, centres 2..-2, sigma 2) at step n */
-static int make_agent(fc_agent *a, int n)
+static int make_agent(fc_agent *a, int n, int kernel)
 {
     fc_agent_config c;
     fc_real centres[5 * FC_MAX_ORDER], sigmas[5 * FC_MAX_ORDER];
@@ -71,6 +71,7 @@ static int make_agent(fc_agent *a, int n)
     c.quantizer.u_min = (fc_real)0.01;
     c.quantizer.rho = (fc_real)0.9 / (fc_real)1.1;
     c.quantizer.n_levels = FC_QUANT_MAX_LEVELS < 32 ? FC_QUANT_MAX_LEVELS : 32;
+    c.kernel = kernel;
     return fc_agent_init(a, &c) == FC_OK;
 }
 
@@ -89,16 +90,22 @@ int main(void)
 #define PRINT_SIZE(t) printf("sizeof(%s) %u\n", #t, (unsigned)sizeof(t));
     SIZE_TYPES(PRINT_SIZE)
     int bad = 0;
-    for (int n = 2; n <= 3; n++) {
-        if (!make_agent(&a, n)) {
-            printf("workspace n=%d slots=2: (does not fit these capacities)\n", n);
-            bad = 1;
-            continue;
+    for (int n = 2; n <= 3; n++)
+        for (int k = 0; k < 2; k++) {
+            const int kernel = k == 0 ? FC_KERNEL_CLOSED : FC_KERNEL_JETS;
+            const char *name = k == 0 ? "closed" : "jets";
+            if (!make_agent(&a, n, kernel)) {
+                printf("workspace n=%d slots=2 %s kernel: (does not fit these capacities)\n", n, name);
+                bad = 1;
+                continue;
+            }
+            const size_t ws = fc_agent_workspace_size(&a);
+            printf("workspace n=%d slots=2 rules=5 %s kernel: %u fc_real = %u bytes", n, name, (unsigned)ws,
+                   (unsigned)(ws * sizeof(fc_real)));
+            if (kernel == FC_KERNEL_JETS)
+                printf(" (%d jets x stride %d, %d variables)", a.n_jets, a.jet_stride, a.n_vars);
+            printf("\n");
         }
-        const size_t ws = fc_agent_workspace_size(&a);
-        printf("workspace n=%d slots=2 rules=5: %u fc_real = %u bytes (jets %d x stride %d, %d variables)\n", n,
-               (unsigned)ws, (unsigned)(ws * sizeof(fc_real)), a.n_jets, a.jet_stride, a.n_vars);
-    }
     return bad;
 }
 

@@ -5,10 +5,19 @@
  * advances the estimates by one explicit Euler step. The mathematics is in
  * docs/controller.md.
  *
- * Memory: the instance is fixed-size; the step evaluates the design on
- * truncated Taylor jets in a caller-supplied workspace of
- * fc_agent_workspace_size() fc_real, which several agents stepped one after
- * another may share. Nothing allocates. */
+ * Two kernels evaluate the same design (docs/performance.md):
+ *   FC_KERNEL_CLOSED  the chain rule written out for the paper's configuration
+ *                     (n <= 3, a fuzzy basis at the last step only): scalars
+ *                     and first-order duals on the stack, no workspace;
+ *   FC_KERNEL_JETS    truncated Taylor jets in every variable: any n <= 4 and
+ *                     any basis placement; the oracle the closed kernel is
+ *                     tested against.
+ * FC_KERNEL_AUTO (0, the default) takes the closed kernel wherever it applies.
+ *
+ * Memory: the instance is fixed-size; the jets kernel works in a
+ * caller-supplied workspace of fc_agent_workspace_size() fc_real (0 for the
+ * closed kernel), which several agents stepped one after another may share.
+ * Nothing allocates. */
 #ifndef PYFC_FC_AGENT_H
 #define PYFC_FC_AGENT_H
 
@@ -18,6 +27,7 @@
 #include "fc_status.h"
 
 typedef enum { FC_ROOT_EXACT = 0, FC_ROOT_SMOOTH = 1 } fc_root_mode;
+typedef enum { FC_KERNEL_AUTO = 0, FC_KERNEL_JETS = 1, FC_KERNEL_CLOSED = 2 } fc_kernel;
 
 typedef struct {
     int order;                    /* n, 1..FC_MAX_ORDER */
@@ -42,6 +52,8 @@ typedef struct {
     fc_real theta0[FC_MAX_ORDER][FC_MAX_RULES]; /* initial theta_q (and theta_{ij,q}) */
     fc_real lambda0[FC_MAX_ORDER];              /* initial lambda_q */
     fc_quantizer_config quantizer;
+    int kernel;                   /* fc_kernel; FC_KERNEL_CLOSED needs n <= 3 and
+                                     has_fls[q] = 0 for q < n-1 */
 } fc_agent_config;
 
 typedef struct {
@@ -50,7 +62,14 @@ typedef struct {
     fc_real theta[FC_MAX_ORDER][FC_MAX_RULES];
     fc_real theta_nb[FC_MAX_NEIGHBOURS][FC_MAX_ORDER][FC_MAX_RULES];
     fc_real lambda[FC_MAX_ORDER];
-    /* derived by init: jet variables (-1: not a variable) */
+    int kernel;                                  /* derived by init: JETS or CLOSED */
+    /* derived by init: constants of the step (the odd roots, beta_q, 1/kappa, 1/phi_max) */
+    fc_real root_g[FC_MAX_ORDER];                /* 2^-(p_q - 1) */
+    fc_real root_b[FC_MAX_ORDER];                /* 1 / p_q */
+    fc_real root_e[FC_MAX_ORDER];                /* (1 - p_q) / (2 p_q), the smoothed root's exponent */
+    fc_real beta[FC_MAX_ORDER];                  /* max(eps_bar_1..eps_bar_q) */
+    fc_real inv_kappa, inv_phi_max;              /* inv_phi_max = 0 without the cap */
+    /* derived by init for the jets kernel: jet variables (-1: not a variable) */
     int n_vars;
     int var_x[FC_MAX_ORDER];
     int var_xb[FC_MAX_NEIGHBOURS][FC_MAX_ORDER];
@@ -62,7 +81,10 @@ typedef struct {
     int n_jets;                                  /* jets in the workspace */
 } fc_agent;
 
-/* Everything one evaluation produces (index q-1 for step q unless noted). */
+/* Everything one evaluation produces (index q-1 for step q unless noted).
+ * Per-step arrays read 0 past the order; the rates are written for the
+ * configured bases only: theta_dot[q-1][0..M_q) and, for q <= n-1,
+ * theta_nb_dot[b][q-1][0..M_q) with b < n_slots (other entries untouched). */
 typedef struct {
     fc_real u;                    /* control before quantization */
     fc_real qu;                   /* q(u), the transmitted/applied control */
@@ -83,11 +105,14 @@ fc_status fc_agent_init(fc_agent *a, const fc_agent_config *cfg);
 /* Restores theta0/lambda0 and resets the quantizer. */
 void fc_agent_reset(fc_agent *a);
 
-/* fc_real elements the step needs as workspace. */
+/* fc_real elements the step needs as workspace (0: work may be NULL). */
 size_t fc_agent_workspace_size(const fc_agent *a);
 
+/* 1 when cfg may use FC_KERNEL_CLOSED (n <= 3, no fuzzy basis before step n). */
+int fc_agent_closed_form_applies(const fc_agent_config *cfg);
+
 /* The design at the current estimates, without quantizing or advancing:
- * fills every field of *out but qu (*out is unspecified on error). x[n]; x_nb[n_slots][n] row-major;
+ * fills *out as fc_agent_output says, qu = u (*out is unspecified on error). x[n]; x_nb[n_slots][n] row-major;
  * a_nb[n_slots] >= 0; mu >= 0; yr[n+1] = y_r..y_r^(n), read only if mu > 0. */
 fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb,
                         const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real *work,

@@ -24,7 +24,8 @@ fc_status fc_fuzzy_init(fc_fuzzy *f, int n_inputs, int n_rules, const fc_real *c
                         const fc_real *sigmas);
 
 /* phi[n_rules]; jac[n_rules][n_inputs] = d phi_w / d x_k (row-major), or NULL
- * when the Jacobian is not wanted. Outputs are untouched on error. */
+ * when the Jacobian is not wanted; neither may overlap x. Outputs are
+ * untouched on error. */
 fc_status fc_fuzzy_eval(const fc_fuzzy *f, const fc_real *x, fc_real *phi, fc_real *jac);
 
 #endif /* PYFC_FC_FUZZY_H */

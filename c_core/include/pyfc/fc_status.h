@@ -41,6 +41,7 @@
     X(FC_E_AGENT_DELTA, "agent delta must be finite, lie in [0, 1) and be >= the quantizer's delta")                \
     X(FC_E_AGENT_ROOT_MODE, "agent root_mode must be FC_ROOT_EXACT or FC_ROOT_SMOOTH")  \
     X(FC_E_AGENT_ROOT_EPS, "agent root_eps must be finite and > 0 (the smoothed root, and the exact root at alphabar = 0)")  \
+    X(FC_E_AGENT_KERNEL, "agent kernel must be FC_KERNEL_AUTO, _JETS or _CLOSED; _CLOSED needs order <= 3 and a fuzzy basis at the last step only") \
     X(FC_E_AGENT_PHI_MAX, "agent phi_max must be finite and >= 0 (0: no cap)")         \
     X(FC_E_AGENT_FLS, "agent fuzzy basis of step q must have q inputs and 1.." FC_XSTR(FC_MAX_RULES) " rules") \
     X(FC_E_AGENT_THETA0, "agent theta0 must be finite")                                \
