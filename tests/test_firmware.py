@@ -55,8 +55,11 @@ def test_instruction_counts_positive(run):
     for name, lo, med, hi, n in re.findall(r"^insns (\w+) min (\d+) median (\d+) max (\d+) \(n (\d+)\)",
                                            run.stdout, re.M):
         counts[name] = (int(lo), int(med), int(hi), int(n))
-    assert set(counts) == {"step_n2", "step_n3", "quant_hyst", "quant_log"}, run.stdout[-3000:]
+    assert set(counts) == {"step_n2", "step_n3", "step_n2_jets", "step_n3_jets", "quant_hyst", "quant_log"}, \
+        run.stdout[-3000:]
     for name, (lo, med, hi, n) in counts.items():
         assert 0 < lo <= med <= hi and n == 100, name
     # n = 3 costs more than n = 2; a quantizer step is far cheaper than a controller step
     assert counts["step_n3"][1] > counts["step_n2"][1] > counts["quant_hyst"][2]
+    # the closed form is the cheaper kernel (docs/performance.md)
+    assert counts["step_n2"][1] < counts["step_n2_jets"][1] and counts["step_n3"][1] < counts["step_n3_jets"][1]

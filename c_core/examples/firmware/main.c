@@ -12,7 +12,7 @@
  *   selfcheck ...                             against the host values in the header
  *   bench <name> <windows>                    the marker windows, in order
  *   stack peak <bytes>                        painted-stack high-water mark (whole program)
- *   stack fc_agent_step n2|n3 <bytes>         stack below the caller's sp of one step
+ *   stack fc_agent_step n2|n3|n3 jets <bytes>  stack below the caller's sp of one step
  *   done
  * Exit status (semihosting SYS_EXIT): 0 ok, 1 any error. */
 #include <stdint.h>
@@ -21,8 +21,10 @@
 #include "fw_vectors.h" /* generated: FW_TICKS, fw_frames, fw_host */
 
 /* The workspace: one static array for every agent stepped here (shared, the
- * agents step one after another). 552 fc_real for Example 1 (n = 2), 7755 for
- * the Example 2 agent (n = 3), with the firmware's capacities. */
+ * agents step one after another). The closed-form kernel, which both examples
+ * use, needs none; the array is for the jets kernel, run here for comparison:
+ * 552 fc_real for Example 1 (n = 2), 7755 for the Example 2 agent (n = 3),
+ * with the firmware's capacities. */
 #ifndef FW_WORK_LEN
 #define FW_WORK_LEN 7755
 #endif
@@ -36,11 +38,12 @@
 #ifndef FW_BENCH_N
 #define FW_BENCH_N 100
 #endif
-#define FW_EX2_TICKS (FW_BENCH_FROM + FW_BENCH_N)
+#define FW_HELD_TICKS (FW_BENCH_FROM + FW_BENCH_N)
 
 static fc_real work[FW_WORK_LEN];
 static fc_agent agent;       /* Example 1, agent 1 */
 static fc_agent agent3;      /* Example 2, agent 1 (n = 3), for the instruction count */
+static fc_agent agent_jets;  /* either, on the jets kernel */
 static fc_agent_config cfg;  /* scratch for init */
 static fc_agent_output out;
 static fc_quantizer quant;
@@ -254,32 +257,39 @@ static void run_example1(void)
     put("\n");
 }
 
-/* ---- the Example 2 agent 1 (n = 3) against its own plant, neighbours held ---- */
-static void run_example2_bench(void)
+/* ---- agent 1 of Example 1 (n = 2) or 2 (n = 3) against its own plant, the
+ * neighbours held at their initial states, with the given kernel ---- */
+static void run_held_bench(fc_agent *a, int order, int kernel)
 {
-    fc_status st;
-    if ((st = fw_example2_agent1_config(&cfg)) != FC_OK || (st = fc_agent_init(&agent3, &cfg)) != FC_OK)
-        fail("init ex2", 0, st);
-    const fc_plant plant = {FC_PLANT_EXAMPLE2, FW_R(0.01), FW_R(0.005)};
-    fc_real x[3] = {fw_ex2_x0[0][0], fw_ex2_x0[0][1], fw_ex2_x0[0][2]};
-    const fc_real x_nb[6] = {fw_ex2_x0[1][0], fw_ex2_x0[1][1], fw_ex2_x0[1][2],
-                             fw_ex2_x0[2][0], fw_ex2_x0[2][1], fw_ex2_x0[2][2]};
+    fc_status st = order == 2 ? fw_example1_config(&cfg, 0) : fw_example2_agent1_config(&cfg);
+    cfg.kernel = kernel;
+    if (st != FC_OK || (st = fc_agent_init(a, &cfg)) != FC_OK)
+        fail("init held", 0, st);
+    const fc_plant plant = order == 2 ? (fc_plant){FC_PLANT_EXAMPLE1, FW_DIST_A, FW_DIST_W}
+                                      : (fc_plant){FC_PLANT_EXAMPLE2, FW_R(0.01), FW_R(0.005)};
+    fc_real x[3], x_nb[6], pw[4 * 3];
+    for (int l = 0; l < order; l++) {
+        x[l] = order == 2 ? fw_x0[0][l] : fw_ex2_x0[0][l];
+        for (int b = 0; b < 2; b++)
+            x_nb[b * order + l] = order == 2 ? fw_x0[b + 1][l] : fw_ex2_x0[b + 1][l];
+    }
     const fc_real a_nb[2] = {FW_R(1), FW_R(1)};
-    const fc_real yr[4] = {FW_EX2_YR0, FW_R(0), FW_R(0), FW_R(0)};
-    fc_real pw[4 * 3];
-    for (int k = 0; k < FW_EX2_TICKS; k++) {
+    const fc_real yr[4] = {order == 2 ? FW_YR0 : FW_EX2_YR0, FW_R(0), FW_R(0), FW_R(0)};
+    for (int k = 0; k < FW_HELD_TICKS; k++) {
         if (IN_BENCH(k))
             fw_bench_begin();
-        st = fc_agent_step(&agent3, x, x_nb, a_nb, FW_R(1), yr, FW_DT, work, FW_WORK_LEN, &out);
+        st = fc_agent_step(a, x, x_nb, a_nb, FW_R(1), yr, FW_DT, work, FW_WORK_LEN, &out);
         if (IN_BENCH(k))
             fw_bench_end();
         if (st != FC_OK)
-            fail("fc_agent_step ex2", k, st);
+            fail("fc_agent_step held", k, st);
         if ((st = fc_plant_rk4(&plant, 1, (fc_real)k * FW_DT, FW_DT, 1, x, &out.qu, pw)) != FC_OK)
-            fail("fc_plant_rk4 ex2", k, st);
+            fail("fc_plant_rk4 held", k, st);
     }
-    put("ex2 agent 1 after ");
-    put_u(FW_EX2_TICKS);
+    put(order == 2 ? "held n2 " : "held n3 ");
+    put(kernel == FC_KERNEL_JETS ? "jets" : "closed");
+    put(" agent 1 after ");
+    put_u(FW_HELD_TICKS);
     put(" ticks: x1 ");
     put_f(x[0]);
     put(" u ");
@@ -385,8 +395,12 @@ int main(void)
     put("bench calib 1\n");
     run_example1();
     put_kv("bench step_n2 ", FW_BENCH_N);
-    run_example2_bench();
+    run_held_bench(&agent3, 3, FC_KERNEL_AUTO);
     put_kv("bench step_n3 ", FW_BENCH_N);
+    run_held_bench(&agent_jets, 2, FC_KERNEL_JETS);
+    put_kv("bench step_n2_jets ", FW_BENCH_N);
+    run_held_bench(&agent_jets, 3, FC_KERNEL_JETS);
+    put_kv("bench step_n3_jets ", FW_BENCH_N);
     run_quantizer_bench(FC_QUANT_HYSTERESIS);
     put_kv("bench quant_hyst ", FW_BENCH_N);
     run_quantizer_bench(FC_QUANT_LOG);
@@ -400,6 +414,7 @@ int main(void)
         const fc_real nb3[6] = {fw_ex2_x0[1][0], fw_ex2_x0[1][1], fw_ex2_x0[1][2],
                                 fw_ex2_x0[2][0], fw_ex2_x0[2][1], fw_ex2_x0[2][2]};
         put_kv("stack fc_agent_step n3 ", step_stack(&agent3, fw_ex2_x0[0], nb3, yr3));
+        put_kv("stack fc_agent_step n3 jets ", step_stack(&agent_jets, fw_ex2_x0[0], nb3, yr3));
     }
     put("done\n");
     return 0;
