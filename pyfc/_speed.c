@@ -73,66 +73,13 @@ int pyfc_speed_can(const fc_can_codec *c, const fc_real *values, int n_values, l
     return (int)FC_OK;
 }
 
-int pyfc_speed_closed_loop(fc_agent *agents, int n, int max_slots, const int *nb_index,
-                           const fc_real *nb_weight, const fc_real *mu, const fc_plant *plant,
-                           int substeps, fc_real *x, const fc_real *yr, long yr_stride, fc_real dt,
-                           long ticks, fc_real *work, size_t work_len, fc_real *u, fc_real *qu,
-                           fc_real *x_traj, fc_real *u_traj, fc_real *qu_traj, long *ticks_done,
-                           int *failed)
-{
-    if (ticks_done)
-        *ticks_done = 0;
-    if (failed)
-        *failed = -1;
-    if (!agents || !plant || !x || !yr || !work || !u || !qu || n < 1)
-        return (int)FC_E_NULL;
-    const int order = agents[0].cfg.order;
-    const size_t m = (size_t)n * (size_t)order;
-    if (work_len < 4 * m)
-        return (int)FC_E_WORKSPACE;
-    fc_real *plant_work = work + (work_len - 4 * m);
-    const size_t ctrl_len = work_len - 4 * m;
-    if (x_traj)
-        for (size_t j = 0; j < m; j++)
-            x_traj[j] = x[j];
-    for (long k = 0; k < ticks; k++) {
-        const fc_real t = (fc_real)k * dt;
-        int who = -1;
-        fc_status st = fc_network_step(agents, n, max_slots, x, nb_index, nb_weight, mu,
-                                       yr + k * yr_stride, dt, work, ctrl_len, u, qu, &who);
-        if (st != FC_OK) {
-            if (failed)
-                *failed = who;
-            return (int)st;
-        }
-        st = fc_plant_rk4(plant, n, t, dt, substeps, x, qu, plant_work);
-        if (st != FC_OK) {
-            if (failed)
-                *failed = -2;
-            return (int)st;
-        }
-        if (u_traj)
-            for (int i = 0; i < n; i++)
-                u_traj[(size_t)k * (size_t)n + (size_t)i] = u[i];
-        if (qu_traj)
-            for (int i = 0; i < n; i++)
-                qu_traj[(size_t)k * (size_t)n + (size_t)i] = qu[i];
-        if (x_traj)
-            for (size_t j = 0; j < m; j++)
-                x_traj[(size_t)(k + 1) * m + j] = x[j];
-        if (ticks_done)
-            *ticks_done = k + 1;
-    }
-    return (int)FC_OK;
-}
-
 void pyfc_speed_floor_counts(int n, int *out)
 {
     if (n < 1)
         n = 1;
     out[0] = 5;                          /* exp: M = 5 rules of the last step's basis */
     out[1] = n;                          /* tanh: one per stage */
-    out[2] = (n >= 2) ? 4 * n - 2 : 2;   /* sqrt: s_1 + 4 per stage q >= 2 + the control */
+    out[2] = 2 * n;                      /* sqrt: s_1, varphi_q and S_q per stage q >= 2, the control */
     out[3] = n - 1;                      /* cbrt: one per virtual controller */
 }
 

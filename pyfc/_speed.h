@@ -35,33 +35,16 @@ int pyfc_speed_fuzzy(const fc_fuzzy *f, const fc_real *x, long k, fc_real *phi, 
 int pyfc_speed_can(const fc_can_codec *c, const fc_real *values, int n_values, long k,
                    fc_can_message *msg);
 
-/* The closed loop of a network, all in C, `ticks` control periods:
- *   t = tick * dt;  fc_network_step(...);  fc_plant_rk4(plant, n, t, dt, substeps, x, qu, ...)
- * exactly the arithmetic of pyfc.sim.simulate (same calls, same order).
- * x[n][order] is advanced in place. yr: ticks rows of order+1 reference
- * derivatives, row i at yr + i * yr_stride (yr_stride 0: one constant row).
- * x_traj ((ticks+1) * n * order), u_traj, qu_traj (ticks * n) may be NULL.
- * work: max(agent workspace) + 4 * n * order fc_real. Returns the status;
- * *ticks_done counts completed ticks and *failed the failing agent (-1: none,
- * -2: the plant). */
-int pyfc_speed_closed_loop(fc_agent *agents, int n, int max_slots, const int *nb_index,
-                           const fc_real *nb_weight, const fc_real *mu, const fc_plant *plant,
-                           int substeps, fc_real *x, const fc_real *yr, long yr_stride, fc_real dt,
-                           long ticks, fc_real *work, size_t work_len, fc_real *u, fc_real *qu,
-                           fc_real *x_traj, fc_real *u_traj, fc_real *qu_traj, long *ticks_done,
-                           int *failed);
-
 /* The transcendental floor of one controller step of order n (2..4), k times:
- * the same number of exp, tanh, sqrt and cbrt calls (float build: expf,
- * tanhf, sqrtf, cbrtf) as fc_agent_eval + the control make for the
- * configurations of the shipped scenarios (fuzzy basis of M = 5 rules at the
- * last step only, phi_max > 0, exact odd root with p = 3):
- *   exp  M          (fuzzy_jets: one per rule)
+ * the exp, tanh, sqrt and cbrt calls (float build: expf, tanhf, sqrtf, cbrtf)
+ * that the design needs for the configurations of the shipped scenarios
+ * (fuzzy basis of M = 5 rules at the last step only, phi_max > 0, exact odd
+ * root with p = 3), as many as the closed-form kernel makes:
+ *   exp  M          (the basis: one per rule)
  *   tanh n          (one robust term per stage)
- *   sqrt 4 n - 2    (s_1; per stage q >= 2: the reported varphi, the cap's
- *                    varphi, S_q and varphi again for the tanh gain; the control)
+ *   sqrt 2 n        (s_1; varphi_q and S_q per stage q >= 2; the control)
  *   cbrt n - 1      (one odd root per virtual controller)
- * n = 2: 5 exp, 2 tanh, 6 sqrt, 1 cbrt;  n = 3: 5 exp, 3 tanh, 10 sqrt, 2 cbrt.
+ * n = 2: 5 exp, 2 tanh, 4 sqrt, 1 cbrt;  n = 3: 5 exp, 3 tanh, 6 sqrt, 2 cbrt.
  * Returns a checksum (keeps the calls from being optimised away). */
 double pyfc_speed_floor(int n, long k);
 

@@ -13,10 +13,12 @@ and the best of several repeats (the least disturbed one). Ways of running a ste
                        (counts in pyfc/_speed.h), timed alone in C
 
 n = 2, 3, 4 are agent 1 of example1, example2 and order4-ring at their initial states.
-The closed-loop ways run Example 1 (3 agents): the C loop of pyfc/_speed.c, pyfc.sim.simulate
-(C per tick, Python loop), pyfc.numpy_loop (pure numpy) and scipy's solve_ivp (RK45, default
-tolerances like ode45) on the continuous, unquantized loop; their ns are per control period
-of 0.01 s simulated. Ratios named "vs" are speedups (> 1: pyfc's faster path wins);
+The closed-loop ways run Example 1 (3 agents): the C loop of pyfc/_sim.c bare (nothing
+recorded), pyfc.sim.simulate as users run it (that C loop, every tick recorded into the
+result), simulate(loop="python") (one C network step per tick driven from Python),
+pyfc.numpy_loop (pure numpy) and scipy's solve_ivp (RK45, default tolerances like ode45) on
+the continuous, unquantized loop; their ns are per control period of 0.01 s simulated.
+example1_s is the whole of Example 1 (50,000 ticks) through pyfc.sim.simulate. Ratios named "vs" are speedups (> 1: pyfc's faster path wins);
 step_vs_floor is a cost ratio (>= 1): how many times its transcendental floor a step costs.
 """
 from __future__ import annotations
@@ -236,7 +238,8 @@ def time_kernels(min_time: float) -> dict:
 # ------------------------------------------------------------------ the closed loop
 
 class ClosedLoopC:
-    """A scenario's fixed-step closed loop entirely in C (pyfc_speed_closed_loop)."""
+    """A scenario's closed loop in C (pyfc_sim_run, the loop of pyfc.sim) with nothing
+    recorded and the reference table prepared beforehand: the loop's bare cost."""
 
     def __init__(self, sc):
         if not isinstance(sc.plant, ExamplePlant):
@@ -252,29 +255,21 @@ class ClosedLoopC:
 
     def reference_table(self, ticks: int) -> tuple[np.ndarray, int]:
         """The rows of y_r derivatives simulate uses, t = k dt; one row (stride 0) when y_r is constant."""
-        ref, n, dt = self.sc.reference, self.n, self.sc.dt
-        if ref.omega == 0.0:  # every row is the same value, bit for bit
-            return np.ascontiguousarray(ref.derivatives(0.0, n)), 0
-        return np.ascontiguousarray([ref.derivatives(k * dt, n) for k in range(ticks)]), n + 1
+        from .sim import _reference_rows
 
-    def run(self, ticks: int, record: bool = False, yr_table=None) -> dict:
+        return _reference_rows(self.sc, 0, ticks, self.sc.dt)
+
+    def run(self, ticks: int, yr_table=None) -> dict:
         self.ctrl.reset()
         x = np.array(self.sc.x0, dtype=np.float64, order="C")
         yr, stride = yr_table if yr_table is not None else self.reference_table(ticks)
-        X = np.empty((ticks + 1, self.N, self.n)) if record else None
-        U = np.empty((ticks, self.N)) if record else None
-        QU = np.empty((ticks, self.N)) if record else None
         c = self.ctrl._c
-        cast = (lambda a: ffi.from_buffer("fc_real[]", a)) if record else (lambda a: ffi.NULL)
-        st = lib.pyfc_speed_closed_loop(
-            self.ctrl._agents, self.N, self.ctrl.max_slots, c["idx"], c["w"], c["mu"], self.sc.plant._p,
-            self.sc.substeps, ffi.from_buffer("fc_real[]", x), ffi.from_buffer("fc_real[]", yr), stride,
-            self.sc.dt, ticks, ffi.from_buffer("fc_real[]", self.work), self.work.size,
-            ffi.from_buffer("fc_real[]", self.u), ffi.from_buffer("fc_real[]", self.qu),
-            cast(X) if record else ffi.NULL, cast(U) if record else ffi.NULL, cast(QU) if record else ffi.NULL,
-            self.ticks_done, self.failed)
-        return {"status": st, "ticks": self.ticks_done[0], "failed": self.failed[0], "x_final": x,
-                "x": X, "u": U, "qu": QU}
+        buf = lambda a: ffi.from_buffer("fc_real[]", a)  # noqa: E731
+        st = lib.pyfc_sim_run(self.ctrl._agents, self.N, self.ctrl.max_slots, c["idx"], c["w"], c["mu"],
+                              self.sc.plant._p, self.sc.substeps, buf(x), buf(yr), stride, self.sc.dt, 0, ticks,
+                              buf(self.work), self.work.size, buf(self.u), buf(self.qu), ffi.NULL,
+                              self.ticks_done, self.failed)
+        return {"status": st, "ticks": self.ticks_done[0], "failed": self.failed[0], "x_final": x}
 
 
 def ring_scenario(N: int):
@@ -315,15 +310,22 @@ def time_closed_loop(quick: bool) -> tuple[dict, float, dict]:
     loop.run(100, yr_table=table)  # warm up
     t0 = time.perf_counter()
     r = loop.run(full, yr_table=table)
-    example1_s = time.perf_counter() - t0
+    t_bare = time.perf_counter() - t0
     if r["status"] != lib.FC_OK or r["ticks"] != full:
         raise RuntimeError(f"the C closed loop of example1 stopped at tick {r['ticks']} (status {r['status']})")
-    out["closed_loop_c_tick"] = example1_s / full * 1e9
+    out["closed_loop_c_tick"] = t_bare / full * 1e9
     facts["example1_ticks"] = full
-    # simulate: the same loop, C per tick, driven from Python
+    # the whole of Example 1 as pyfc.sim.simulate runs it (the C loop, every tick recorded)
+    t0 = time.perf_counter()
+    res = simulate(sc)
+    example1_s = time.perf_counter() - t0
+    if res.failure is not None or res.steps != full:
+        raise RuntimeError(f"simulate(example1) stopped: {res.failure}")
+    out["closed_loop_simulate_tick"] = example1_s / full * 1e9
+    # the same loop driven tick by tick from Python
     ticks = 200 if quick else 2000
-    t_sim = best_time(lambda: simulate(sc, duration=ticks * sc.dt), 0.0, repeats=1 if quick else 2)
-    out["closed_loop_simulate_tick"] = t_sim / ticks * 1e9
+    t_py = best_time(lambda: simulate(sc, duration=ticks * sc.dt, loop="python"), 0.0, repeats=1 if quick else 2)
+    out["closed_loop_python_tick"] = t_py / ticks * 1e9
     # pure numpy
     ticks_np = 100 if quick else 1000
     t_np = best_time(lambda: numpy_loop.simulate(sc, duration=ticks_np * sc.dt), 0.0, repeats=1 if quick else 2)
@@ -413,10 +415,13 @@ def _text(r: dict) -> str:
     for k in ("quantizer_hysteresis", "quantizer_log", "fuzzy_basis_jacobian", "can_pack_unpack"):
         lines.append(f"  {k:<24} {ns[k]:>8.1f}")
     lines += ["", "Example 1 closed loop (3 agents), ns per control period (0.01 s simulated):"]
-    for k, what in (("closed_loop_c_tick", "C loop (_speed.c)"), ("closed_loop_simulate_tick", "pyfc.sim.simulate"),
+    for k, what in (("closed_loop_c_tick", "C loop, bare (pyfc_sim_run)"),
+                    ("closed_loop_simulate_tick", "pyfc.sim.simulate (C loop, recorded)"),
+                    ("closed_loop_python_tick", "simulate(loop='python')"),
                     ("closed_loop_numpy_tick", "numpy loop"), ("closed_loop_scipy_tick", "scipy RK45, continuous")):
         lines.append(f"  {what:<26} {ns[k]:>12.0f}" if k in ns else f"  {what:<26} {'(scipy not installed)':>12}")
-    lines.append(f"  the whole of Example 1 ({f['example1_ticks']} ticks, 500 s) in C: {r['example1_s']:.3f} s")
+    lines.append(f"  the whole of Example 1 ({f['example1_ticks']} ticks, 500 s) through pyfc.sim.simulate: "
+                 f"{r['example1_s']:.3f} s")
     lines += ["", "ratios (vs: speedup of the faster pyfc path; step_vs_floor: cost ratio):"]
     for k in RATIO_KEYS:
         v = ra[k]

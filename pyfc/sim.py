@@ -1,4 +1,9 @@
-"""Fixed-step closed loop: sample, control (C, all agents), hold q(u), integrate (RK4)."""
+"""Fixed-step closed loop: sample, control (C, all agents), hold q(u), integrate (RK4).
+
+With a C plant (example1, example2) the whole loop runs in C (pyfc/_sim.c), a
+chunk of ticks per call; with a Python plant the ticks are driven from
+Python. Both make the same calls in the same order: the results are the same
+bit for bit (tests/test_sim.py)."""
 from __future__ import annotations
 
 import dataclasses
@@ -84,10 +89,24 @@ class Progress:
             sys.stderr.write("\n")
 
 
+LOOPS = ("auto", "c", "python")
+CHUNKS = 200  # C calls per run: the progress callback's resolution
+
+
 def simulate(sc: Scenario, quantizer: str | None = None, duration: float | None = None, dt: float | None = None,
-             progress: Callable[[int], None] | None = None) -> Result:
+             progress: Callable[[int], None] | None = None, loop: str = "auto") -> Result:
+    """Run `sc` for `duration` at control period `dt` (defaults: the scenario's).
+
+    loop: "c" (the whole loop in C; needs a C plant), "python" (one C network
+    step per tick driven from Python) or "auto" (C wherever the plant allows).
+    """
     if quantizer is not None:
         sc = sc.with_quantizer(quantizer)
+    if loop not in LOOPS:
+        raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
+    c_plant = isinstance(sc.plant, ExamplePlant)
+    if loop == "c" and not c_plant:
+        raise ValueError("loop='c' needs a C plant (plant.model example1 or example2)")
     qkind = sc.configs[0].quantizer.kind
     duration = sc.duration if duration is None else float(duration)
     dt = sc.dt if dt is None else float(dt)
@@ -100,48 +119,95 @@ def simulate(sc: Scenario, quantizer: str | None = None, duration: float | None 
     ctrl = Controllers(sc.configs, sc.graph)
     M = max(ctrl.n_rules, 1)
     x = np.array(sc.x0, dtype=np.float64, order="C")
-    X = np.full((steps + 1, N, n), np.nan)
-    U = np.full((steps, N), np.nan)
-    QU = np.full((steps, N), np.nan)
-    TH = np.zeros((steps + 1, N, n, M))
-    LAM = np.zeros((steps + 1, N, n))
+    # rows past a failure are cut off below, so nothing needs a fill value; theta stays 0
+    # only where no agent has a basis
+    X = np.empty((steps + 1, N, n))
+    U = np.empty((steps, N))
+    QU = np.empty((steps, N))
+    TH = (np.empty if ctrl.n_rules else np.zeros)((steps + 1, N, n, M))
+    LAM = np.empty((steps + 1, N, n))
     T = np.arange(steps + 1) * dt
     YR = sc.reference.value(T)
     X[0], LAM[0] = x, ctrl.lam()
     TH[0, :, :, : ctrl.n_rules] = ctrl.theta()
-    yr = np.empty(n + 1)
-    x_c, yr_c = ffi.from_buffer("fc_real[]", x), ffi.from_buffer("fc_real[]", yr)
-    qu_c = ctrl._c["qu"]
-    fast_plant = isinstance(sc.plant, ExamplePlant)
-    failure = None
-    done = 0
-    every = max(1, steps // 200)
-    for k in range(steps):
-        t = k * dt
-        yr[:] = sc.reference.derivatives(t, n)
-        st = ctrl.step_c(x_c, yr_c, dt)
-        if st != lib.FC_OK:
-            failure = f"t = {t:.4g} s, agent {ctrl._failed[0] + 1}: {message(st)} [{name(st)}]"
-            break
-        U[k], QU[k] = ctrl._u, ctrl._qu
-        if fast_plant:
-            st = sc.plant.advance_inplace(t, dt, sc.substeps, x_c, qu_c)
-            if st != lib.FC_OK:
-                failure = f"t = {t:.4g} s, plant: {message(st)} [{name(st)}]"
-                break
-        else:
-            x[:] = sc.plant.advance(t, dt, sc.substeps, x, ctrl._qu.copy())
-            if not np.all(np.isfinite(x)):
-                failure = f"t = {t:.4g} s, plant: the state is no longer finite"
-                break
-        X[k + 1], LAM[k + 1] = x, ctrl._lambda_view[:, :n]
-        if ctrl.n_rules:
-            TH[k + 1, :, :, : ctrl.n_rules] = ctrl._theta_view[:, :n, : ctrl.n_rules]
-        done = k + 1
-        if progress is not None and k % every == 0:
-            progress(k)
+    run = _run_c if (c_plant and loop != "python") else _run_python
+    done, failure = run(sc, ctrl, x, dt, steps, X, U, QU, TH, LAM, progress)
     if progress is not None:
         progress(steps)
     cut = done
     return Result(sc.name, qkind, dt, T[: cut + 1], X[: cut + 1], U[:cut], QU[:cut], TH[: cut + 1],
                   LAM[: cut + 1], YR[: cut + 1], cut, steps, failure)
+
+
+def _failure(t: float, who: int, st: int) -> str:
+    where = "plant" if who == -2 else f"agent {who + 1}"
+    return f"t = {t:.4g} s, {where}: {message(st)} [{name(st)}]"
+
+
+def _reference_rows(sc: Scenario, first: int, count: int, dt: float) -> tuple[np.ndarray, int]:
+    """y_r derivatives for ticks first..first+count-1, exactly as the Python loop computes
+    them; one row (stride 0) when y_r is constant."""
+    ref, n = sc.reference, sc.order
+    if ref.amplitude == 0.0 or ref.omega == 0.0:
+        return np.ascontiguousarray(ref.derivatives(0.0, n)), 0
+    return np.ascontiguousarray([ref.derivatives(k * dt, n) for k in range(first, first + count)]), n + 1
+
+
+def _run_c(sc, ctrl, x, dt, steps, X, U, QU, TH, LAM, progress):
+    N, n, M = sc.n_agents, sc.order, TH.shape[3]
+    work = np.empty(ctrl.workspace_size + 4 * N * n)
+    u, qu = np.empty(N), np.empty(N)
+    buf = lambda a: ffi.from_buffer("fc_real[]", a)  # noqa: E731
+    # the record points into the result arrays, which outlive the run
+    rec = ffi.new("pyfc_sim_record *")
+    rec.x, rec.u, rec.qu = buf(X), buf(U), buf(QU)
+    setattr(rec, "lambda", buf(LAM))  # a Python keyword
+    if ctrl.n_rules:  # else theta stays 0, as in the Python loop
+        rec.theta, rec.rules = buf(TH), M
+    done_c, failed = ffi.new("long *"), ffi.new("int *")
+    c = ctrl._c
+    x_c = buf(x)
+    chunk = max(1, -(-steps // CHUNKS))
+    done = 0
+    while done < steps:
+        count = min(chunk, steps - done)
+        yr, stride = _reference_rows(sc, done, count, dt)
+        st = lib.pyfc_sim_run(ctrl._agents, N, ctrl.max_slots, c["idx"], c["w"], c["mu"], sc.plant._p, sc.substeps,
+                              x_c, buf(yr), stride, dt, done, count, buf(work), work.size, buf(u), buf(qu), rec,
+                              done_c, failed)
+        done += done_c[0]
+        if st != lib.FC_OK:
+            return done, _failure(done * dt, failed[0], st)
+        if progress is not None:
+            progress(done)
+    return done, None
+
+
+def _run_python(sc, ctrl, x, dt, steps, X, U, QU, TH, LAM, progress):
+    n = sc.order
+    yr = np.empty(n + 1)
+    x_c, yr_c = ffi.from_buffer("fc_real[]", x), ffi.from_buffer("fc_real[]", yr)
+    qu_c = ctrl._c["qu"]
+    fast_plant = isinstance(sc.plant, ExamplePlant)
+    every = max(1, steps // CHUNKS)
+    for k in range(steps):
+        t = k * dt
+        yr[:] = sc.reference.derivatives(t, n)
+        st = ctrl.step_c(x_c, yr_c, dt)
+        if st != lib.FC_OK:
+            return k, _failure(t, ctrl._failed[0], st)
+        U[k], QU[k] = ctrl._u, ctrl._qu
+        if fast_plant:
+            st = sc.plant.advance_inplace(t, dt, sc.substeps, x_c, qu_c)
+            if st != lib.FC_OK:
+                return k, _failure(t, -2, st)
+        else:
+            x[:] = sc.plant.advance(t, dt, sc.substeps, x, ctrl._qu.copy())
+            if not np.all(np.isfinite(x)):
+                return k, f"t = {t:.4g} s, plant: the state is no longer finite"
+        X[k + 1], LAM[k + 1] = x, ctrl._lambda_view[:, :n]
+        if ctrl.n_rules:
+            TH[k + 1, :, :, : ctrl.n_rules] = ctrl._theta_view[:, :n, : ctrl.n_rules]
+        if progress is not None and k % every == 0:
+            progress(k)
+    return steps, None

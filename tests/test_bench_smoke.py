@@ -9,7 +9,7 @@ from pyfc.bench import RATIO_KEYS, SCALING_SIZES, ClosedLoopC
 from pyfc.sim import simulate
 
 # the numpy loop is the spec's closed forms in another order of operations: over the first
-# 5 s of Example 1 it agrees with the C loop (exact jets) to rounding, far inside this
+# 5 s of Example 1 it agrees with the C loop (exact derivatives) to rounding, far inside this
 NUMPY_TOL = 1e-9
 
 
@@ -43,16 +43,13 @@ def test_bench_json_quick(capsys):
     assert r["ratios"]["step_vs_floor_n2"] >= 1 and r["ratios"]["step_vs_floor_n3"] >= 1
 
 
-def test_c_closed_loop_bit_identical_to_simulate():
+def test_bare_c_loop_ends_where_simulate_ends():
     sc = scenario.load("example1")
     ticks = int(round(2.0 / sc.dt))
-    c = ClosedLoopC(sc).run(ticks, record=True)
+    c = ClosedLoopC(sc).run(ticks)
     assert c["ticks"] == ticks and c["failed"] == -1
-    ref = simulate(sc, duration=2.0)
-    assert ref.steps == ticks
-    np.testing.assert_array_equal(c["x"], ref.x)
-    np.testing.assert_array_equal(c["u"], ref.u)
-    np.testing.assert_array_equal(c["qu"], ref.qu)
+    ref = simulate(sc, duration=2.0, loop="python")
+    np.testing.assert_array_equal(c["x_final"], ref.x[-1])
 
 
 def test_numpy_loop_tracks_the_c_loop():
@@ -60,8 +57,8 @@ def test_numpy_loop_tracks_the_c_loop():
     ticks = int(round(5.0 / sc.dt))
     for kind in ("hysteresis", "none"):
         s = sc.with_quantizer(kind)
-        c = ClosedLoopC(s).run(ticks, record=True)
+        c = simulate(s, duration=5.0)
         m = numpy_loop.simulate(s, duration=5.0)
-        assert np.max(np.abs(m["x"] - c["x"])) <= NUMPY_TOL, kind
-        assert np.max(np.abs(m["u"] - c["u"])) <= NUMPY_TOL, kind
-        assert np.max(np.abs(m["qu"] - c["qu"])) <= NUMPY_TOL, kind
+        assert np.max(np.abs(m["x"] - c.x)) <= NUMPY_TOL, kind
+        assert np.max(np.abs(m["u"] - c.u)) <= NUMPY_TOL, kind
+        assert np.max(np.abs(m["qu"] - c.qu)) <= NUMPY_TOL, kind

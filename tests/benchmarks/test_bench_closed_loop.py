@@ -1,4 +1,5 @@
-"""Example 1's closed loop: C (_speed.c), pyfc.sim.simulate, pure numpy, and scipy on the continuous loop.
+"""Example 1's closed loop: the bare C loop (_sim.c), pyfc.sim.simulate (that loop, recorded), simulate
+driven from Python tick by tick, pure numpy, and scipy on the continuous loop.
 
 Every benchmark simulates DURATION seconds (TICKS control periods of 0.01 s).
 """
@@ -18,13 +19,15 @@ def test_closed_loop_c(benchmark, example1):
     ticks = int(round(DURATION / example1.dt))
     table = loop.reference_table(ticks)
     benchmark.extra_info["ticks"] = ticks
-    r = benchmark(loop.run, ticks, False, table)
+    r = benchmark(loop.run, ticks, table)
     assert r["status"] == lib.FC_OK and r["ticks"] == ticks
 
 
-def test_closed_loop_simulate(benchmark, example1):
+@pytest.mark.parametrize("loop", ["c", "python"])
+def test_closed_loop_simulate(benchmark, example1, loop):
     benchmark.extra_info["ticks"] = int(round(DURATION / example1.dt))
-    r = benchmark.pedantic(simulate, args=(example1,), kwargs=dict(duration=DURATION), rounds=3, iterations=1)
+    r = benchmark.pedantic(simulate, args=(example1,), kwargs=dict(duration=DURATION, loop=loop), rounds=3,
+                           iterations=1)
     assert r.bounded
 
 
@@ -51,5 +54,5 @@ def test_ring_scaling(benchmark, N):
     ticks = max(20, 20000 // N)
     table = loop.reference_table(ticks)
     benchmark.extra_info["agent_steps_per_round"] = N * ticks
-    r = benchmark(loop.run, ticks, False, table)
+    r = benchmark(loop.run, ticks, table)
     assert r["status"] == lib.FC_OK

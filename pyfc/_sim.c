@@ -1,0 +1,79 @@
+/* _sim.c - the closed loop of pyfc.sim.simulate in C (see _sim.h). Not part of c_core. */
+#include <stddef.h>
+
+#include "_sim.h"
+
+/* theta and lambda of every agent into row `row` of the record */
+static void record_estimates(const fc_agent *agents, int n, int order, const pyfc_sim_record *rec, long row)
+{
+    const size_t per_agent = (size_t)order * (size_t)rec->rules;
+    for (int i = 0; i < n; i++) {
+        if (rec->theta) {
+            fc_real *th = rec->theta + ((size_t)row * (size_t)n + (size_t)i) * per_agent;
+            for (int q = 0; q < order; q++)
+                for (int m = 0; m < rec->rules; m++)
+                    th[q * rec->rules + m] = agents[i].theta[q][m];
+        }
+        if (rec->lambda)
+            for (int q = 0; q < order; q++)
+                rec->lambda[((size_t)row * (size_t)n + (size_t)i) * (size_t)order + (size_t)q] = agents[i].lambda[q];
+    }
+}
+
+int pyfc_sim_run(fc_agent *agents, int n, int max_slots, const int *nb_index, const fc_real *nb_weight,
+                 const fc_real *mu, const fc_plant *plant, int substeps, fc_real *x, const fc_real *yr,
+                 long yr_stride, fc_real dt, long first_tick, long ticks, fc_real *work, size_t work_len,
+                 fc_real *u, fc_real *qu, const pyfc_sim_record *rec, long *ticks_done, int *failed)
+{
+    if (ticks_done)
+        *ticks_done = 0;
+    if (failed)
+        *failed = -1;
+    if (!agents || !plant || !x || !yr || !work || !u || !qu || n < 1 || first_tick < 0 || ticks < 0 ||
+        yr_stride < 0)
+        return (int)FC_E_NULL;
+    if (rec && (rec->rules < 0 || rec->rules > FC_MAX_RULES))
+        return (int)FC_E_FUZZY_RULES;
+    const int order = agents[0].cfg.order;
+    const size_t m = (size_t)n * (size_t)order;
+    if (work_len < 4 * m)
+        return (int)FC_E_WORKSPACE;
+    fc_real *plant_work = work + (work_len - 4 * m);
+    const size_t ctrl_len = work_len - 4 * m;
+    if (rec && rec->x) /* the state the first tick samples (again, when continuing a run) */
+        for (size_t j = 0; j < m; j++)
+            rec->x[(size_t)first_tick * m + j] = x[j];
+    for (long k = 0; k < ticks; k++) {
+        const long tick = first_tick + k;
+        const fc_real t = (fc_real)tick * dt;
+        int who = -1;
+        fc_status st = fc_network_step(agents, n, max_slots, x, nb_index, nb_weight, mu, yr + k * yr_stride, dt,
+                                       work, ctrl_len, u, qu, &who);
+        if (st != FC_OK) {
+            if (failed)
+                *failed = who;
+            return (int)st;
+        }
+        st = fc_plant_rk4(plant, n, t, dt, substeps, x, qu, plant_work);
+        if (st != FC_OK) {
+            if (failed)
+                *failed = -2;
+            return (int)st;
+        }
+        if (rec) {
+            if (rec->u)
+                for (int i = 0; i < n; i++)
+                    rec->u[(size_t)tick * (size_t)n + (size_t)i] = u[i];
+            if (rec->qu)
+                for (int i = 0; i < n; i++)
+                    rec->qu[(size_t)tick * (size_t)n + (size_t)i] = qu[i];
+            if (rec->x)
+                for (size_t j = 0; j < m; j++)
+                    rec->x[(size_t)(tick + 1) * m + j] = x[j];
+            record_estimates(agents, n, order, rec, tick + 1);
+        }
+        if (ticks_done)
+            *ticks_done = k + 1;
+    }
+    return (int)FC_OK;
+}

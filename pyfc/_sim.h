@@ -1,0 +1,41 @@
+/* _sim.h - the fixed-step closed loop of pyfc.sim.simulate, in C.
+ *
+ * Not part of the firmware core (c_core/): it drives the core's public API
+ * (fc_network_step, fc_plant_rk4) tick after tick, so that a whole run costs
+ * one call from Python instead of one per tick.
+ *
+ * pyfc/_build_core.py preprocesses this header with -DPYFC_SIM_CDEF and
+ * appends the result to the cffi cdef: below the guard there must be nothing
+ * but declarations in the core's own types (no system headers). */
+#ifndef PYFC_SIM_H
+#define PYFC_SIM_H
+
+#ifndef PYFC_SIM_CDEF
+#include "pyfc/fc.h"
+#endif
+
+/* What a run records per tick; any pointer may be NULL (not recorded).
+ * Rows are written at index (first_tick + k) of the whole run's arrays. */
+typedef struct {
+    fc_real *x;      /* (ticks+1) x n_agents x order: the state each tick samples, then the last */
+    fc_real *u;      /* ticks x n_agents */
+    fc_real *qu;     /* ticks x n_agents */
+    fc_real *theta;  /* (ticks+1) x n_agents x order x rules: theta_{i,q} after each tick */
+    fc_real *lambda; /* (ticks+1) x n_agents x order */
+    int rules;       /* theta columns recorded per step (<= FC_MAX_RULES) */
+} pyfc_sim_record;
+
+/* `ticks` control periods from tick first_tick:
+ *   t = tick * dt;  fc_network_step(...);  fc_plant_rk4(plant, n, t, dt, substeps, x, qu, ...)
+ * the arithmetic of simulate's per-tick Python loop, call for call. x[n][order]
+ * is advanced in place. yr: one row of order+1 reference derivatives per tick
+ * of this call, row k at yr + k * yr_stride (yr_stride 0: one constant row).
+ * work: max(agent workspace) + 4 * n * order fc_real. Returns the status;
+ * *ticks_done counts the completed ticks of this call and *failed names the
+ * failing agent (-1: none, -2: the plant). */
+int pyfc_sim_run(fc_agent *agents, int n, int max_slots, const int *nb_index, const fc_real *nb_weight,
+                 const fc_real *mu, const fc_plant *plant, int substeps, fc_real *x, const fc_real *yr,
+                 long yr_stride, fc_real dt, long first_tick, long ticks, fc_real *work, size_t work_len,
+                 fc_real *u, fc_real *qu, const pyfc_sim_record *rec, long *ticks_done, int *failed);
+
+#endif /* PYFC_SIM_H */
