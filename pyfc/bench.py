@@ -7,7 +7,9 @@ and the best of several repeats (the least disturbed one). Ways of running a ste
                        argument checks and the result dict
   step_cffi_raw_n{n}   lib.fc_agent_step from Python on prepared buffers (the bare cffi call)
   step_c_loop_n{n}     pyfc_speed_agent_steps: K fc_agent_eval calls in one C call
-                       (fixed inputs and estimates: every iteration does the same work)
+                       (fixed inputs and estimates: every iteration does the same work),
+                       with the kernel the scenario gets (the closed form for n = 2, 3)
+  step_c_loop_jets_n{n} the same on the jets kernel (n = 2, 3), for comparison
   step_numpy_ref_n{n}  pyfc.reference.controller.reference_step (pure Python, nested duals)
   floor_n{n}           pyfc_speed_floor: only the exp/tanh/sqrt/cbrt calls one step makes
                        (counts in pyfc/_speed.h), timed alone in C
@@ -173,6 +175,11 @@ def time_steps(case: StepCase, min_time: float, with_reference: bool = True) -> 
     if case.c_loop(agent, 1, b) != lib.FC_OK:
         raise RuntimeError(f"{case.name}: the C loop failed")
     out[f"step_c_loop_n{n}"] = best_time(lambda: case.c_loop(agent, K, b), min_time) / K * 1e9
+    if agent.kernel == "closed":
+        jets = Agent(dataclasses.replace(case.cfg, kernel="jets"), case.n_slots)
+        bj = case.buffers(jets)
+        Kj = K // 10
+        out[f"step_c_loop_jets_n{n}"] = best_time(lambda: case.c_loop(jets, Kj, bj), min_time) / Kj * 1e9
     if with_reference:
         params, state = case.reference()
         out[f"step_numpy_ref_n{n}"] = best_time(lambda: case.reference_step(params, state), min_time,
@@ -316,11 +323,10 @@ def time_closed_loop(quick: bool) -> tuple[dict, float, dict]:
     out["closed_loop_c_tick"] = t_bare / full * 1e9
     facts["example1_ticks"] = full
     # the whole of Example 1 as pyfc.sim.simulate runs it (the C loop, every tick recorded)
-    t0 = time.perf_counter()
     res = simulate(sc)
-    example1_s = time.perf_counter() - t0
     if res.failure is not None or res.steps != full:
         raise RuntimeError(f"simulate(example1) stopped: {res.failure}")
+    example1_s = best_time(lambda: simulate(sc), 0.0, repeats=1 if quick else 3)
     out["closed_loop_simulate_tick"] = example1_s / full * 1e9
     # the same loop driven tick by tick from Python
     ticks = 200 if quick else 2000
@@ -397,7 +403,8 @@ def _text(r: dict) -> str:
     ns, ra, f = r["ns_per_step"], r["ratios"], r["_facts"]
     counts = ffi.new("int[4]")
     lines = [f"machine: {r['machine']}", "", "controller step, ns per step (agent 1 at its initial state):",
-             f"{'n':>3} {'Agent.step':>12} {'raw cffi':>10} {'C loop':>10} {'reference':>12} {'floor':>8}"]
+             f"{'n':>3} {'Agent.step':>12} {'raw cffi':>10} {'C loop':>10} {'reference':>12} {'floor':>8} "
+             f"{'C loop, jets':>13}"]
     for n in (2, 3, 4):
         if f"step_c_loop_n{n}" not in ns:
             continue
@@ -405,12 +412,14 @@ def _text(r: dict) -> str:
         def cell(k, w):
             return f"{ns[k]:>{w}.0f}" if k in ns else f"{'-':>{w}}"
         lines.append(f"{n:>3} {cell(f'step_cffi_n{n}', 12)} {cell(f'step_cffi_raw_n{n}', 10)} "
-                     f"{cell(f'step_c_loop_n{n}', 10)} {cell(f'step_numpy_ref_n{n}', 12)} {cell(f'floor_n{n}', 8)}")
+                     f"{cell(f'step_c_loop_n{n}', 10)} {cell(f'step_numpy_ref_n{n}', 12)} {cell(f'floor_n{n}', 8)} "
+                     f"{cell(f'step_c_loop_jets_n{n}', 13)}")
     parts = []
     for n in (2, 3):
         lib.pyfc_speed_floor_counts(n, counts)
         parts.append(f"n = {n}: {counts[0]} exp, {counts[1]} tanh, {counts[2]} sqrt, {counts[3]} cbrt")
     lines.append("floor = the step's exp/tanh/sqrt/cbrt calls alone: " + "; ".join(parts))
+    lines.append("C loop: the kernel the scenario gets (closed form for n = 2, 3; jets for n = 4)")
     lines += ["", "kernels, ns per call:"]
     for k in ("quantizer_hysteresis", "quantizer_log", "fuzzy_basis_jacobian", "can_pack_unpack"):
         lines.append(f"  {k:<24} {ns[k]:>8.1f}")
@@ -419,7 +428,7 @@ def _text(r: dict) -> str:
                     ("closed_loop_simulate_tick", "pyfc.sim.simulate (C loop, recorded)"),
                     ("closed_loop_python_tick", "simulate(loop='python')"),
                     ("closed_loop_numpy_tick", "numpy loop"), ("closed_loop_scipy_tick", "scipy RK45, continuous")):
-        lines.append(f"  {what:<26} {ns[k]:>12.0f}" if k in ns else f"  {what:<26} {'(scipy not installed)':>12}")
+        lines.append(f"  {what:<38} {ns[k]:>10.0f}" if k in ns else f"  {what:<38} {'(scipy not installed)':>10}")
     lines.append(f"  the whole of Example 1 ({f['example1_ticks']} ticks, 500 s) through pyfc.sim.simulate: "
                  f"{r['example1_s']:.3f} s")
     lines += ["", "ratios (vs: speedup of the faster pyfc path; step_vs_floor: cost ratio):"]

@@ -1,11 +1,11 @@
 /* fc_agent.h - one agent's adaptive fuzzy consensus controller (Liu, Ma & Wang 2025).
  *
- * init validates a configuration and derives the jet layout; reset restores
+ * init validates a configuration and chooses the kernel; reset restores
  * the initial estimates; step computes u and q(u) from the sampled states and
  * advances the estimates by one explicit Euler step. The mathematics is in
  * docs/controller.md.
  *
- * Two kernels evaluate the same design (docs/performance.md):
+ * Two kernels evaluate the same design (docs/controller.md, docs/performance.md):
  *   FC_KERNEL_CLOSED  the chain rule written out for the paper's configuration
  *                     (n <= 3, a fuzzy basis at the last step only): scalars
  *                     and first-order duals on the stack, no workspace;
@@ -99,7 +99,8 @@ typedef struct {
     fc_real theta_nb_dot[FC_MAX_NEIGHBOURS][FC_MAX_ORDER][FC_MAX_RULES];
 } fc_agent_output;
 
-/* Validates cfg (every parameter), derives the jet layout, then resets. */
+/* Validates cfg (every parameter), chooses the kernel and derives its
+ * constants (and the jet layout), then resets. */
 fc_status fc_agent_init(fc_agent *a, const fc_agent_config *cfg);
 
 /* Restores theta0/lambda0 and resets the quantizer. */
