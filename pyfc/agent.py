@@ -142,19 +142,49 @@ def _fill_config(cfg: AgentConfig, n_slots: int):
     return c
 
 
+def _load(dst: np.ndarray, value, name: str) -> None:
+    """Copy value into the preallocated float64 array dst, checking its shape and type."""
+    try:
+        src = value if isinstance(value, np.ndarray) else np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of real numbers ({exc})") from None
+    if src.shape != dst.shape:
+        want = "(" + ", ".join(str(d) for d in dst.shape) + ")"
+        raise ValueError(f"{name} must have shape {want}, got {src.shape}")
+    try:
+        np.copyto(dst, src, casting="same_kind")
+    except TypeError as exc:
+        raise TypeError(f"{name} must be an array of real numbers ({exc})") from None
+
+
 class Agent:
-    """fc_agent with its own workspace."""
+    """fc_agent with its own workspace, input buffers and output."""
 
     def __init__(self, config: AgentConfig, n_slots: int):
         self.config = config
-        self.order = int(config.order)
-        self.n_slots = int(n_slots)
+        self.order = n = int(config.order)
+        self.n_slots = B = int(n_slots)
         self._cfg = _fill_config(config, self.n_slots)
         self._a = ffi.new("fc_agent *")
         check(lib.fc_agent_init(self._a, self._cfg), "AgentConfig")
         self._work = np.empty(max(1, lib.fc_agent_workspace_size(self._a)))
         self._work_c = ffi.from_buffer("fc_real[]", self._work)
         self._out = ffi.new("fc_agent_output *")
+        # the inputs are copied into these, so a step makes no allocation on the C side
+        self._x, self._xnb, self._anb, self._yr = np.empty(n), np.empty((B, n)), np.empty(B), np.empty(n + 1)
+        self._in_c = [ffi.from_buffer("fc_real[]", v) for v in (self._x, self._xnb, self._anb, self._yr)]
+        # zero-copy views of the output struct, copied into each result
+        raw = ffi.buffer(self._out)
+        R, O, S = lib.FC_MAX_RULES, lib.FC_MAX_ORDER, lib.FC_MAX_NEIGHBOURS
+
+        def view(field, shape):
+            return np.ndarray(shape, np.float64, raw, ffi.offsetof("fc_agent_output", field))
+
+        self._o = {k: view(k, (O,)) for k in ("e", "alpha", "abar", "phi", "known", "lambda_dot")}
+        self._o_theta = view("theta_dot", (O, R))
+        self._o_theta_nb = view("theta_nb_dot", (S, O, R))
+        fls = list(config.fls or [None] * n)
+        self._rules = [None if b is None else b.n_rules for b in fls]
 
     @property
     def kernel(self) -> str:
@@ -186,45 +216,44 @@ class Agent:
         fls = self.config.fls
         return None if fls is None else fls[step - 1]
 
-    def _inputs(self, x, x_nb, a_nb, mu, yr):
-        n, B = self.order, self.n_slots
-        xv = real_array(x, "x", (n,))
-        xn = real_array(np.zeros((0, n)) if x_nb is None else x_nb, "x_nb", (B, n))
-        an = real_array(np.zeros(0) if a_nb is None else a_nb, "a_nb", (B,))
-        yv = real_array(np.zeros(n + 1) if yr is None else yr, "yr", (n + 1,))
-        return xv, xn, an, float(mu), yv
+    def _inputs(self, x, x_nb, a_nb, mu, yr) -> float:
+        n = self.order
+        _load(self._x, x, "x")
+        _load(self._xnb, np.zeros((0, n)) if x_nb is None else x_nb, "x_nb")
+        _load(self._anb, np.zeros(0) if a_nb is None else a_nb, "a_nb")
+        if yr is None:
+            self._yr.fill(0.0)
+        else:
+            _load(self._yr, yr, "yr")
+        return float(mu)
 
     def _result(self) -> dict:
-        o, n = self._out, self.order
+        o, n, v = self._out, self.order, self._o
         res = {
             "u": o.u, "qu": o.qu, "v": o.v,
-            "e": np.array(ffi.unpack(o.e, n)),
-            "alpha": np.array(ffi.unpack(o.alpha, n - 1)) if n > 1 else np.empty(0),
-            "abar": np.array(ffi.unpack(o.abar, n)),
-            "phi": np.array(ffi.unpack(o.phi, n - 1)) if n > 1 else np.empty(0),
-            "K": np.array(ffi.unpack(o.known, n - 1)) if n > 1 else np.empty(0),
-            "lamdot": np.array(ffi.unpack(o.lambda_dot, n)),
+            "e": v["e"][:n].copy(),
+            "alpha": v["alpha"][: n - 1].copy(),
+            "abar": v["abar"][:n].copy(),
+            "phi": v["phi"][: n - 1].copy(),
+            "K": v["known"][: n - 1].copy(),
+            "lamdot": v["lambda_dot"][:n].copy(),
         }
-        res["theta_dot"] = [np.array([o.theta_dot[q][w] for w in range(b.n_rules)]) if b else None
-                            for q, b in enumerate(self.config.fls or [None] * n)]
-        res["theta_nb_dot"] = [[np.array([o.theta_nb_dot[s][q][w] for w in range(b.n_rules)]) if b else None
-                                for q, b in enumerate((self.config.fls or [None] * n)[: n - 1])]
-                               for s in range(self.n_slots)]
+        res["theta_dot"] = [None if M is None else self._o_theta[q, :M].copy() for q, M in enumerate(self._rules)]
+        res["theta_nb_dot"] = [[None if M is None else self._o_theta_nb[s, q, :M].copy()
+                                for q, M in enumerate(self._rules[: n - 1])] for s in range(self.n_slots)]
         return res
 
     def eval(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None) -> dict:
         """Every design quantity at the current estimates; nothing advances."""
-        xv, xn, an, mu, yv = self._inputs(x, x_nb, a_nb, mu, yr)
-        st = lib.fc_agent_eval(self._a, ffi.from_buffer("fc_real[]", xv), ffi.from_buffer("fc_real[]", xn),
-                               ffi.from_buffer("fc_real[]", an), mu, ffi.from_buffer("fc_real[]", yv),
-                               self._work_c, self._work.size, self._out)
+        mu = self._inputs(x, x_nb, a_nb, mu, yr)
+        xc, xnc, anc, yrc = self._in_c
+        st = lib.fc_agent_eval(self._a, xc, xnc, anc, mu, yrc, self._work_c, self._work.size, self._out)
         check(st, "Agent.eval")
         return self._result()
 
     def step(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None, dt: float = 0.01) -> dict:
-        xv, xn, an, mu, yv = self._inputs(x, x_nb, a_nb, mu, yr)
-        st = lib.fc_agent_step(self._a, ffi.from_buffer("fc_real[]", xv), ffi.from_buffer("fc_real[]", xn),
-                               ffi.from_buffer("fc_real[]", an), mu, ffi.from_buffer("fc_real[]", yv),
-                               float(dt), self._work_c, self._work.size, self._out)
+        mu = self._inputs(x, x_nb, a_nb, mu, yr)
+        xc, xnc, anc, yrc = self._in_c
+        st = lib.fc_agent_step(self._a, xc, xnc, anc, mu, yrc, float(dt), self._work_c, self._work.size, self._out)
         check(st, "Agent.step")
         return self._result()

@@ -199,6 +199,27 @@ def test_step_rejects_bad_input(over, dt, pattern):
         agent.step(**_args(**over), dt=dt)
 
 
+@pytest.mark.parametrize("over", [dict(x="ab"), dict(x=np.array([0.6 + 1j, 0.45])), dict(yr=[{}, 0.0, 0.0])],
+                         ids=["x-text", "x-complex", "yr-object"])
+def test_step_rejects_non_real_input(over):
+    agent = Agent(config(), 1)
+    before = _estimates(agent)
+    name = next(iter(over))
+    with pytest.raises(TypeError, match=rf"\b{name} must be an array of real numbers"):
+        agent.step(**_args(**over), dt=0.01)
+    after = _estimates(agent)
+    assert all(np.array_equal(b, a) for b, a in zip(before, after))
+
+
+def test_results_do_not_change_with_the_next_step():
+    agent = Agent(config(), 1)
+    first = agent.step(**_args(), dt=0.01)
+    kept = {k: np.copy(v) for k, v in first.items() if isinstance(v, np.ndarray)}
+    agent.step(**_args(x=[0.1, -0.2]), dt=0.01)
+    for k, v in kept.items():
+        assert np.array_equal(first[k], v), k
+
+
 def test_unpinned_agent_ignores_nan_reference():
     agent = Agent(config(), 1)
     out = agent.step(**_args(mu=0.0, yr=[NAN, NAN, NAN]), dt=0.01)

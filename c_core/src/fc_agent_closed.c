@@ -139,11 +139,12 @@ static inline scal s_addc(scal a, fc_real k) { a.v += k; return a; }
 static inline scal s_powi(scal a, int k) { a.v = powi(a.v, k); return a; }
 static inline dual d_addc(dual a, fc_real k) { a.v += k; return a; }
 
-/* Stage q = s + 1 >= 2 from K_q, the design's varphi_q^2, e_q, e_{q-1} and
- * lambda_q: *ab = Abar_q, *ld = lambda_dot_q, *phi = varphi_q (before the
- * cap); spec §4 with the cap of docs/regularisation.md, in the jets kernel's
- * order of operations. Defined once for scalars (the last stage) and once
- * for duals (stage 2 of n = 3): T is the type, P the prefix of its operations. */
+/* Stage q = s + 1 >= 2 from K_q, the design's varphi^2, e_q, e_{q-1}, lambda_q
+ * and the basis term F: *ab = Abar_q, *ld = lambda_dot_q, *phi_design = varphi
+ * before the cap, *lam_coef = -d Abar_q / d lambda_q (docs/controller.md,
+ * the cap of docs/regularisation.md). Defined once for scalars (the last
+ * stage) and once for duals (stage 2 of n = 3): T is the type, P the prefix
+ * of its operations. */
 #define DEFINE_ROBUST_TERMS(NAME, T, P)                                                      \
     static void NAME(const fc_agent *a, int s, fc_real kq, fc_real F, T K, T E, T e_prev,   \
                      T lam, T phi2, T *ab, T *ld, fc_real *phi_design, fc_real *lam_coef)   \
