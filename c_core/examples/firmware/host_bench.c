@@ -1,8 +1,11 @@
 /* host_bench.c - a loop of fc_agent_step calls for valgrind --tool=callgrind
- * (instructions per step on the host). Same configurations as the firmware:
+ * (instructions per step on the host) and perf. Same configurations as the
+ * firmware:
  *
- *   host_bench n2 STEPS   Example 1 agent 1 (n = 2, 2 neighbours) on its plant
- *   host_bench n3 STEPS   Example 2 agent 1 (n = 3, 2 neighbours) on its plant
+ *   host_bench n2 STEPS        Example 1 agent 1 (n = 2, 2 neighbours) on its plant
+ *   host_bench n3 STEPS        Example 2 agent 1 (n = 3, 2 neighbours) on its plant
+ *   host_bench n2|n3 STEPS eval   fc_agent_eval alone at the initial state (no plant,
+ *                                 no quantizer, nothing advances), as pyfc bench's C loop
  * Neighbours are held at their initial states; y_r constant. Builds with or
  * without -DFC_REAL_FLOAT. */
 #include <stdio.h>
@@ -17,6 +20,7 @@ int main(int argc, char **argv)
 {
     const int n3 = argc > 1 && !strcmp(argv[1], "n3");
     const long steps = argc > 2 ? atol(argv[2]) : 1000;
+    const int eval_only = argc > 3 && !strcmp(argv[3], "eval");
     fc_agent_config cfg;
     static fc_agent a;
     fc_status st = n3 ? fw_example2_agent1_config(&cfg) : fw_example1_config(&cfg, 0);
@@ -37,7 +41,14 @@ int main(int argc, char **argv)
     const fc_plant plant = {n3 ? FC_PLANT_EXAMPLE2 : FC_PLANT_EXAMPLE1, n3 ? FW_R(0.01) : FW_DIST_A, FW_DIST_W};
     fc_real pw[12];
     fc_agent_output out;
-    for (long k = 0; k < steps; k++) {
+    for (long k = 0; k < steps && eval_only; k++) {
+        st = fc_agent_eval(&a, x, x_nb, a_nb, FW_R(1), yr, work, sizeof work / sizeof work[0], &out);
+        if (st != FC_OK) {
+            fprintf(stderr, "host_bench: eval %ld: %s\n", k, fc_status_name((int)st));
+            return 1;
+        }
+    }
+    for (long k = 0; k < steps && !eval_only; k++) {
         st = fc_agent_step(&a, x, x_nb, a_nb, FW_R(1), yr, FW_DT, work, sizeof work / sizeof work[0], &out);
         if (st == FC_OK)
             st = fc_plant_rk4(&plant, 1, (fc_real)k * FW_DT, FW_DT, 1, x, &out.qu, pw);
