@@ -256,8 +256,8 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
         for (int k = 0; k <= n; k++)
             y[k] = yr[k];
 
-    /* the last step's basis first: its exp calls are independent of the
-     * stages' long chain of sqrt, division, tanh and root, and overlap with it */
+    /* the last step's basis first: it depends on the states only, not on the
+     * stages' chain of square roots, divisions, tanh and roots */
     fc_real phi_rule[FC_MAX_RULES], F;
     const fc_status st = estimate(a, n - 1, x, phi_rule, &F);
     if (st != FC_OK)
