@@ -174,12 +174,6 @@ static inline dual d_addc(dual a, fc_real k) { a.v += k; return a; }
 DEFINE_ROBUST_TERMS(robust_terms_scalar, scal, s)
 DEFINE_ROBUST_TERMS(robust_terms_dual, dual, d)
 
-/* k_q = (q-1) sum_b a_b + q, index s = q - 1 */
-static inline fc_real stage_gain(int s, fc_real abar_sum)
-{
-    return (fc_real)s * abar_sum + (fc_real)(s + 1);
-}
-
 /* theta_s^T phi(x_1..x_{s+1}), phi into phi[]; 0 without a basis at step s+1.
  * fc_fuzzy_eval's arithmetic, without its argument checks (done by eval). */
 static fc_status estimate(const fc_agent *a, int s, const fc_real *x, fc_real *phi, fc_real *F)
@@ -227,7 +221,7 @@ static void last_stage(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc
     const scal PHI2 = {phi2};
     scal AB, LD;
     fc_real lam_coef;
-    robust_terms_scalar(a, s, stage_gain(s, abar_sum), F_s, K, E, EP, LAM, PHI2, &AB, &LD,
+    robust_terms_scalar(a, s, fc_stage_gain(s, abar_sum), F_s, K, E, EP, LAM, PHI2, &AB, &LD,
                         &out->phi[s - 1], &lam_coef);
     out->known[s - 1] = known;
     out->e[s] = E.v;
@@ -348,7 +342,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const dual PHI2 = d_var(FC_R(1) + G * al_w * al_w, D_PHI2);
     dual AB, LD;
     fc_real lam_coef;
-    robust_terms_dual(a, 1, stage_gain(1, abar_sum), FC_R(0), K, E, EP, LAM, PHI2, &AB, &LD, &out->phi[0],
+    robust_terms_dual(a, 1, fc_stage_gain(1, abar_sum), FC_R(0), K, E, EP, LAM, PHI2, &AB, &LD, &out->phi[0],
                       &lam_coef);
     out->known[0] = K2;
     out->e[1] = E.v;

@@ -396,11 +396,7 @@ fc_status fc_kernel_jets(const fc_agent *a, const fc_real *x, const fc_real *x_n
         }
 
         /* Abar_q */
-        const fc_real kq = (fc_real)s * abar_sum + (fc_real)(s + 1);
-        fc_real beta = FC_R(0);
-        for (int l = 0; l <= s; l++)
-            if (c->eps_bar[l] > beta)
-                beta = c->eps_bar[l];
+        const fc_real kq = fc_stage_gain(s, abar_sum), beta = a->beta[s];
         fc_real *AB = T4;
         fc_jet_copy(AB, K, V, d);
         fc_jet_axpy(AB, -c->c[s], E, V, d);

@@ -26,6 +26,12 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
  * root_mode), as derivatives in z. */
 void fc_root_derivs(const fc_agent *a, int l, fc_real z, int order, fc_real dk[4]);
 
+/* k_q = (q-1) sum_b a_b + q of stage q = s + 1 (spec §6 #3) */
+static inline fc_real fc_stage_gain(int s, fc_real abar_sum)
+{
+    return (fc_real)s * abar_sum + (fc_real)(s + 1);
+}
+
 /* v and u (spec (50)) from e_n and Abar_n; qu = u until the quantizer runs. */
 void fc_control_law(const fc_agent_config *c, fc_real en, fc_real abar_n, fc_agent_output *out);
 
