@@ -13,10 +13,10 @@
  *
  * KNOWN LIMIT (float, exact root, Example 2): in single precision the exact
  * root's unbounded slope near consensus turns rounding in alphabar into
- * control chatter, and the loop fails at t = 721 s (FC_E_QUANT_RANGE, agent 3;
- * it leaves the double trajectory at ~652 s). That case asserts only that it
- * runs within 0.02 of y_r up to 600 s and prints an XFAIL line; the firmware
- * root is the fix (docs/firmware.md). -DFC_FLOAT_PATH_STRICT asserts it fully.
+ * control chatter, and the loop fails at t = 617 s (FC_E_NONFINITE_RESULT,
+ * agent 1; at 721 s with the jets kernel, whose rounding differs). That case
+ * asserts only that it runs within 0.02 of y_r up to 600 s and prints an
+ * XFAIL line; the firmware root is the fix (docs/firmware.md). -DFC_FLOAT_PATH_STRICT asserts it fully.
  *
  * Built with -DFC_FLOAT_PATH_DUMP this file is instead the checkpoint dumper
  * of `make float-vs-double`: it prints one line per checkpoint
@@ -29,6 +29,7 @@
 
 #include "pyfc/fc.h"
 #include "test_util.h"
+#include "../examples/firmware/fw_config.h" /* the examples' configurations */
 
 /* The root of the run: the scenarios' exact root, or the firmware setting,
  * the smoothed root with root_eps = 3e-5 (docs/firmware.md): its slope at 0
@@ -55,78 +56,13 @@ static fc_real work[20000];
 
 /* ---------------------------------------------------------------- configs */
 
-static void common_config(fc_agent_config *c, int n)
+/* agent i of example ex (1 or 2), with the run's root */
+static int example_config(fc_agent_config *c, int ex, int i)
 {
-    memset(c, 0, sizeof *c);
-    c->order = n;
-    c->n_slots = 2;
-    for (int l = 0; l < n - 1; l++)
-        c->power[l] = 3;
-    for (int q = 0; q < n; q++) {
-        c->chi[q] = R(0.01);
-        c->eta[q] = R(1);
-        c->eps_bar[q] = R(0.01);
-    }
-    c->kappa = R(0.01);
-    c->delta = R(0.1);
+    const fc_status st = ex == 1 ? fw_example1_config(c, i) : fw_example2_config(c, i);
     c->root_mode = g_root_mode;
     c->root_eps = g_root_eps;
-    c->phi_max = R(10);
-    c->quantizer.kind = FC_QUANT_HYSTERESIS;
-    c->quantizer.reading = FC_HYST_RELAY;
-    c->quantizer.rho = R(0.9) / R(1.1); /* delta = 0.1 */
-    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
-}
-
-/* 5 rules, centres 2, 1, 0, -1, -2 in every input, sigma 2, theta0 0.2, at step q */
-static int add_basis(fc_agent_config *c, int q)
-{
-    fc_real centres[5 * FC_MAX_ORDER], sigmas[5 * FC_MAX_ORDER];
-    for (int w = 0; w < 5; w++)
-        for (int k = 0; k < q; k++) {
-            centres[w * q + k] = R(2 - w);
-            sigmas[w * q + k] = R(2);
-        }
-    c->has_fls[q - 1] = 1;
-    for (int w = 0; w < 5; w++)
-        c->theta0[q - 1][w] = R(0.2);
-    return fc_fuzzy_init(&c->fls[q - 1], q, 5, centres, sigmas) == FC_OK;
-}
-
-/* pyfc/scenarios/example1.toml */
-static int example1_config(fc_agent_config *c, int i)
-{
-    static const double cc[N_AG][2] = {{0.15, 0.05}, {0.35, 0.01}, {0.35, 0.01}};
-    static const double mm[N_AG] = {0.5, 0.25, 0.25}, pp[N_AG] = {0.1, 0.08, 0.08};
-    static const double lam0[N_AG][2] = {{0, 0.2}, {0, 0.2}, {0.2, 0.2}};
-    common_config(c, 2);
-    for (int q = 0; q < 2; q++) {
-        c->c[q] = (fc_real)cc[i][q];
-        c->gamma[q] = c->gamma_nb[q] = q == 1 ? R(3) : R(1);
-        c->lambda0[q] = (fc_real)lam0[i][q];
-    }
-    c->m = (fc_real)mm[i];
-    c->p = (fc_real)pp[i];
-    c->quantizer.u_min = R(0.01);
-    return add_basis(c, 2);
-}
-
-/* pyfc/scenarios/example2.toml */
-static int example2_config(fc_agent_config *c, int i)
-{
-    static const double cc[N_AG][3] = {{0.045, 0.04, 0.03}, {0.04, 0.04, 0.02}, {0.005, 0.005, 0.005}};
-    static const double mm[N_AG] = {0.4, 0.2, 0.1}, pp[N_AG] = {0.1, 0.08, 0.08};
-    static const double lam0[N_AG][3] = {{0, 0.2, 0.2}, {0, 0.2, 0.2}, {0.2, 0.2, 0.2}};
-    common_config(c, 3);
-    for (int q = 0; q < 3; q++) {
-        c->c[q] = (fc_real)cc[i][q];
-        c->gamma[q] = c->gamma_nb[q] = q == 2 ? R(0.1) : R(1);
-        c->lambda0[q] = (fc_real)lam0[i][q];
-    }
-    c->m = (fc_real)mm[i];
-    c->p = (fc_real)pp[i];
-    c->quantizer.u_min = R(0.02);
-    return add_basis(c, 3);
+    return st == FC_OK;
 }
 
 /* ------------------------------------------------------------- the loop */
@@ -160,7 +96,7 @@ static void run_loop(int ex, int ticks, void (*dump)(int ex, int tick, const fc_
     res->failed_agent = -1;
     res->probe_tick = probe_tick;
     for (int i = 0; i < N_AG; i++) {
-        int ok = ex == 1 ? example1_config(&c, i) : example2_config(&c, i);
+        int ok = example_config(&c, ex, i);
         fc_status st = fc_agent_init(&agents[i], &c);
         if (!ok || st != FC_OK) {
             res->status = ok ? (int)st : (int)FC_E_AGENT_FLS;
@@ -168,11 +104,10 @@ static void run_loop(int ex, int ticks, void (*dump)(int ex, int tick, const fc_
             return;
         }
     }
-    static const double x0_1[N_AG * 2] = {0.6, 0.45, 0.65, 0.6, 0.75, 0.6};
-    static const double x0_2[N_AG * 3] = {0.6, 0.2, 0.1, 0.55, 0.2, 0.2, 0.4, 0.2, 0.1};
     fc_real x[N_AG * 3];
-    for (int j = 0; j < N_AG * n; j++)
-        x[j] = (fc_real)(ex == 1 ? x0_1[j] : x0_2[j]);
+    for (int i = 0; i < N_AG; i++)
+        for (int l = 0; l < n; l++)
+            x[i * n + l] = ex == 1 ? fw_x0[i][l] : fw_ex2_x0[i][l];
     const double yr_val = ex == 1 ? 2.0 : 0.7;
     const fc_real yr[5] = {(fc_real)yr_val, R(0), R(0), R(0), R(0)};
     /* complete graph, agent 1 pinned */
@@ -333,10 +268,10 @@ static void test_workspace_fits(void)
 {
     fc_agent_config c;
     fc_agent a;
-    CHECK(example1_config(&c, 0));
+    CHECK(example_config(&c, 1, 0));
     CHECK(fc_agent_init(&a, &c) == FC_OK);
     CHECK(fc_agent_workspace_size(&a) <= sizeof work / sizeof work[0]);
-    CHECK(example2_config(&c, 0));
+    CHECK(example_config(&c, 2, 0));
     CHECK(fc_agent_init(&a, &c) == FC_OK);
     CHECKF(fc_agent_workspace_size(&a) <= sizeof work / sizeof work[0], "n = 3 needs %zu",
            fc_agent_workspace_size(&a));

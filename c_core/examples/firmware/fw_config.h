@@ -1,9 +1,10 @@
-/* fw_config.h - the configurations shared by the firmware (main.c), the host
- * vector generator (host_vectors.c) and the host benchmark (host_bench.c).
+/* fw_config.h - the paper's two examples as fc_agent_config, shared by the
+ * firmware (main.c), the host vector generator (host_vectors.c), the host
+ * benchmark (host_bench.c) and the C tests (test_agent.c, test_float_path.c).
  *
- *   fw_example1_config(c, i)   agent i (0-based) of the paper's Example 1 (also
- *                              used by c_core/tests/test_agent.c)
- *   fw_example2_agent1_config  agent 1 of Example 2 (n = 3), phi_max = 10
+ *   fw_example1_config(c, i)   agent i (0-based) of Example 1 (n = 2)
+ *   fw_example2_config(c, i)   agent i (0-based) of Example 2 (n = 3)
+ * Both with the scenarios' exact root and phi_max = 10.
  *
  * Header-only (static functions) so that each program compiles it unchanged
  * with the firmware's -Werror flags. */
@@ -45,6 +46,39 @@ static inline fc_status fw_fls(fc_fuzzy *f, int n_inputs)
     return fc_fuzzy_init(f, n_inputs, 5, centres, sigmas);
 }
 
+/* What both examples share (pyfc/scenarios/example{1,2}.toml): order n, 2
+ * slots, powers 3, chi 0.01, eta 1, eps_bar 0.01, kappa 0.01, delta 0.1, the
+ * exact root, phi_max 10, the relay hysteresis quantizer with rho = 0.9/1.1
+ * (u_min per example), the basis above at step n with theta0 = 0.2. */
+static inline fc_status fw_common_config(fc_agent_config *c, int n, fc_real u_min)
+{
+    memset(c, 0, sizeof *c);
+    c->order = n;
+    c->n_slots = 2;
+    for (int l = 0; l < n - 1; l++)
+        c->power[l] = 3;
+    for (int q = 0; q < n; q++) {
+        c->chi[q] = FW_R(0.01);
+        c->eta[q] = FW_R(1);
+        c->eps_bar[q] = FW_R(0.01);
+    }
+    c->kappa = FW_R(0.01);
+    c->delta = FW_R(0.1);
+    c->root_mode = FC_ROOT_EXACT;
+    c->root_eps = FW_R(1e-3);
+    c->phi_max = FW_R(10);
+    c->has_fls[n - 1] = 1;
+    for (int w = 0; w < 5; w++)
+        c->theta0[n - 1][w] = FW_R(0.2);
+    c->quantizer.kind = FC_QUANT_HYSTERESIS;
+    c->quantizer.reading = FC_HYST_RELAY;
+    c->quantizer.u_min = u_min;
+    c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
+    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+    return fw_fls(&c->fls[n - 1], n);
+}
+
+/* Example 1, agent i (0-based). */
 static inline fc_status fw_example1_config(fc_agent_config *c, int i)
 {
     static const fc_real cc[FW_N_AGENTS][2] = {
@@ -53,74 +87,41 @@ static inline fc_status fw_example1_config(fc_agent_config *c, int i)
     static const fc_real pp[FW_N_AGENTS] = {FW_R(0.1), FW_R(0.08), FW_R(0.08)};
     static const fc_real lam0[FW_N_AGENTS][2] = {
         {FW_R(0), FW_R(0.2)}, {FW_R(0), FW_R(0.2)}, {FW_R(0.2), FW_R(0.2)}};
-    memset(c, 0, sizeof *c);
-    c->order = 2;
-    c->n_slots = 2;
-    c->power[0] = 3;
+    const fc_status st = fw_common_config(c, 2, FW_R(0.01));
     for (int q = 0; q < 2; q++) {
         c->c[q] = cc[i][q];
         c->gamma[q] = c->gamma_nb[q] = q == 1 ? FW_R(3) : FW_R(1);
-        c->chi[q] = FW_R(0.01);
-        c->eta[q] = FW_R(1);
-        c->eps_bar[q] = FW_R(0.01);
         c->lambda0[q] = lam0[i][q];
     }
     c->m = mm[i];
     c->p = pp[i];
-    c->kappa = FW_R(0.01);
-    c->delta = FW_R(0.1);
-    c->root_mode = FC_ROOT_EXACT;
-    c->root_eps = FW_R(1e-3);
-    c->phi_max = FW_R(10);
-    c->has_fls[1] = 1;
-    for (int w = 0; w < 5; w++)
-        c->theta0[1][w] = FW_R(0.2);
-    c->quantizer.kind = FC_QUANT_HYSTERESIS;
-    c->quantizer.reading = FC_HYST_RELAY;
-    c->quantizer.u_min = FW_R(0.01);
-    c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
-    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
-    return fw_fls(&c->fls[1], 2);
+    return st;
 }
 
-/* Example 2, agent 1 (n = 3, pinned, 2 neighbours), phi_max = 10 (pyfc/scenarios/example2.toml). */
+/* Example 2 (n = 3): agent 1 pinned, y_r = 0.7, complete graph. */
 #define FW_EX2_YR0 FW_R(0.7)
 static const fc_real fw_ex2_x0[FW_N_AGENTS][3] = {
     {FW_R(0.6), FW_R(0.2), FW_R(0.1)}, {FW_R(0.55), FW_R(0.2), FW_R(0.2)}, {FW_R(0.4), FW_R(0.2), FW_R(0.1)}};
 
-static inline fc_status fw_example2_agent1_config(fc_agent_config *c)
+/* Example 2, agent i (0-based). */
+static inline fc_status fw_example2_config(fc_agent_config *c, int i)
 {
-    static const fc_real cc[3] = {FW_R(0.045), FW_R(0.04), FW_R(0.03)};
-    static const fc_real gam[3] = {FW_R(1), FW_R(1), FW_R(0.1)};
-    static const fc_real lam0[3] = {FW_R(0), FW_R(0.2), FW_R(0.2)};
-    memset(c, 0, sizeof *c);
-    c->order = 3;
-    c->n_slots = 2;
-    c->power[0] = c->power[1] = 3;
+    static const fc_real cc[FW_N_AGENTS][3] = {{FW_R(0.045), FW_R(0.04), FW_R(0.03)},
+                                              {FW_R(0.04), FW_R(0.04), FW_R(0.02)},
+                                              {FW_R(0.005), FW_R(0.005), FW_R(0.005)}};
+    static const fc_real mm[FW_N_AGENTS] = {FW_R(0.4), FW_R(0.2), FW_R(0.1)};
+    static const fc_real pp[FW_N_AGENTS] = {FW_R(0.1), FW_R(0.08), FW_R(0.08)};
+    static const fc_real lam0[FW_N_AGENTS][3] = {
+        {FW_R(0), FW_R(0.2), FW_R(0.2)}, {FW_R(0), FW_R(0.2), FW_R(0.2)}, {FW_R(0.2), FW_R(0.2), FW_R(0.2)}};
+    const fc_status st = fw_common_config(c, 3, FW_R(0.02));
     for (int q = 0; q < 3; q++) {
-        c->c[q] = cc[q];
-        c->gamma[q] = c->gamma_nb[q] = gam[q];
-        c->chi[q] = FW_R(0.01);
-        c->eta[q] = FW_R(1);
-        c->eps_bar[q] = FW_R(0.01);
-        c->lambda0[q] = lam0[q];
+        c->c[q] = cc[i][q];
+        c->gamma[q] = c->gamma_nb[q] = q == 2 ? FW_R(0.1) : FW_R(1);
+        c->lambda0[q] = lam0[i][q];
     }
-    c->m = FW_R(0.4);
-    c->p = FW_R(0.1);
-    c->kappa = FW_R(0.01);
-    c->delta = FW_R(0.1);
-    c->root_mode = FC_ROOT_EXACT;
-    c->root_eps = FW_R(1e-3);
-    c->phi_max = FW_R(10);
-    c->has_fls[2] = 1;
-    for (int w = 0; w < 5; w++)
-        c->theta0[2][w] = FW_R(0.2);
-    c->quantizer.kind = FC_QUANT_HYSTERESIS;
-    c->quantizer.reading = FC_HYST_RELAY;
-    c->quantizer.u_min = FW_R(0.02);
-    c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
-    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
-    return fw_fls(&c->fls[2], 3);
+    c->m = mm[i];
+    c->p = pp[i];
+    return st;
 }
 
 #endif /* FW_CONFIG_H */

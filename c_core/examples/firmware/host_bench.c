@@ -23,7 +23,7 @@ int main(int argc, char **argv)
     const int eval_only = argc > 3 && !strcmp(argv[3], "eval");
     fc_agent_config cfg;
     static fc_agent a;
-    fc_status st = n3 ? fw_example2_agent1_config(&cfg) : fw_example1_config(&cfg, 0);
+    fc_status st = n3 ? fw_example2_config(&cfg, 0) : fw_example1_config(&cfg, 0);
     if (st == FC_OK)
         st = fc_agent_init(&a, &cfg);
     if (st != FC_OK || fc_agent_workspace_size(&a) > sizeof work / sizeof work[0]) {

@@ -169,7 +169,7 @@ static int sizes(void)
     TRY("config", fw_example1_config(&c, 0));
     TRY("init", fc_agent_init(&a, &c));
     const size_t w2 = fc_agent_workspace_size(&a);
-    TRY("config", fw_example2_agent1_config(&c));
+    TRY("config", fw_example2_config(&c, 0));
     TRY("init", fc_agent_init(&a, &c));
     const size_t w3 = fc_agent_workspace_size(&a);
     /* one Example 2 step, so that its configuration is exercised here too */

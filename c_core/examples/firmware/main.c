@@ -261,7 +261,7 @@ static void run_example1(void)
  * neighbours held at their initial states, with the given kernel ---- */
 static void run_held_bench(fc_agent *a, int order, int kernel)
 {
-    fc_status st = order == 2 ? fw_example1_config(&cfg, 0) : fw_example2_agent1_config(&cfg);
+    fc_status st = order == 2 ? fw_example1_config(&cfg, 0) : fw_example2_config(&cfg, 0);
     cfg.kernel = kernel;
     if (st != FC_OK || (st = fc_agent_init(a, &cfg)) != FC_OK)
         fail("init held", 0, st);
@@ -379,7 +379,7 @@ int main(void)
     if ((st = fw_example1_config(&cfg, 0)) != FC_OK || (st = fc_agent_init(&agent, &cfg)) != FC_OK)
         fail("init", 0, st);
     const size_t need2 = fc_agent_workspace_size(&agent);
-    if ((st = fw_example2_agent1_config(&cfg)) != FC_OK || (st = fc_agent_init(&agent3, &cfg)) != FC_OK)
+    if ((st = fw_example2_config(&cfg, 0)) != FC_OK || (st = fc_agent_init(&agent3, &cfg)) != FC_OK)
         fail("init ex2", 0, st);
     const size_t need3 = fc_agent_workspace_size(&agent3);
     put_kv("size workspace_n2_elems ", (uint32_t)need2);
