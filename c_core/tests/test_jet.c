@@ -203,6 +203,17 @@ static void to_double(double *o, const fc_real *a, int n)
         o[p] = (double)a[p];
 }
 
+/* one check that got[p] is close to want[p] for every p < n, reporting the
+ * last coefficient that is not */
+static void check_close(const char *what, int V, int d, const double *got, const double *want, int n, double tol)
+{
+    int bad = -1;
+    for (int p = 0; p < n; p++)
+        if (!close_to(got[p], want[p], tol))
+            bad = p;
+    check(bad < 0, what, V, d, bad, bad >= 0 ? got[bad] : 0, bad >= 0 ? want[bad] : 0);
+}
+
 static void test_products(void)
 {
     fc_real a[MAXN], b[MAXN], o[MAXN], t[MAXN];
@@ -219,29 +230,17 @@ static void test_products(void)
                 to_double(bd, b, n);
 
                 /* mul vs naive */
+                double od[MAXN];
                 fc_jet_mul(o, a, b, V, d);
                 naive_mul(ref, ad, bd, V, d);
-                int ok = 1, bad = -1;
-                for (int p = 0; p < n; p++)
-                    if (!close_to((double)o[p], ref[p], TOL_EXACT * 10)) {
-                        ok = 0;
-                        bad = p;
-                    }
-                check(ok, "mul vs naive product", V, d, bad, bad >= 0 ? (double)o[bad] : 0, bad >= 0 ? ref[bad] : 0);
+                to_double(od, o, n);
+                check_close("mul vs naive product", V, d, od, ref, n, TOL_EXACT * 10);
 
                 /* div: (a/b) b == a */
                 fc_jet_div(o, a, b, V, d);
-                double od[MAXN];
                 to_double(od, o, n);
                 naive_mul(ref, od, bd, V, d);
-                ok = 1;
-                bad = -1;
-                for (int p = 0; p < n; p++)
-                    if (!close_to(ref[p], ad[p], TOL_EXACT * 100)) {
-                        ok = 0;
-                        bad = p;
-                    }
-                check(ok, "div: (a/b)*b == a", V, d, bad, bad >= 0 ? ref[bad] : 0, bad >= 0 ? ad[bad] : 0);
+                check_close("div: (a/b)*b == a", V, d, ref, ad, n, TOL_EXACT * 100);
 
                 /* compose vs naive sum_k dk[k]/k! u^k */
                 const fc_real dk[4] = {(fc_real)urand(), (fc_real)urand(), (fc_real)urand(), (fc_real)urand()};
@@ -261,14 +260,8 @@ static void test_products(void)
                     naive_mul(tmp, up, u, V, d);
                     memcpy(up, tmp, sizeof(double) * (size_t)n);
                 }
-                ok = 1;
-                bad = -1;
-                for (int p = 0; p < n; p++)
-                    if (!close_to((double)o[p], ref[p], TOL_EXACT * 10)) {
-                        ok = 0;
-                        bad = p;
-                    }
-                check(ok, "compose vs naive Horner", V, d, bad, bad >= 0 ? (double)o[bad] : 0, bad >= 0 ? ref[bad] : 0);
+                to_double(od, o, n);
+                check_close("compose vs naive Horner", V, d, od, ref, n, TOL_EXACT * 10);
 
                 /* aliasing: in-place results are bit-identical to out-of-place */
                 fc_jet_mul(o, a, b, V, d);
@@ -283,7 +276,7 @@ static void test_products(void)
                 fc_jet_mul(t, t, t, V, d);
                 check(memcmp(t, o, sizeof(fc_real) * (size_t)n) == 0, "mul out == a == b", V, d, -1, 0, 0);
                 fc_jet_square(t, a, V, d);
-                ok = 1;
+                int ok = 1;
                 for (int p = 0; p < n; p++)
                     ok &= close_to((double)t[p], (double)o[p], TOL_EXACT * 10);
                 check(ok, "square == mul(a, a)", V, d, -1, 0, 0);
@@ -656,14 +649,10 @@ static void test_partial(void)
         for (int v = 0; v < V; v++) {
             fc_jet_partial(pd, f[d], v, V, d);
             const int n = fc_jet_size(V, d - 1);
-            int ok = 1, bad = -1;
-            for (int p = 0; p < n; p++)
-                if (!close_to((double)pd[p], (double)g[v][p], TOL_EXACT * 100)) {
-                    ok = 0;
-                    bad = p;
-                }
-            check(ok, "partial vs analytic derivative jet", V, d, bad, bad >= 0 ? (double)pd[bad] : 0,
-                  bad >= 0 ? (double)g[v][bad] : 0);
+            double got[MAXN], want[MAXN];
+            to_double(got, pd, n);
+            to_double(want, g[v], n);
+            check_close("partial vs analytic derivative jet", V, d, got, want, n, TOL_EXACT * 100);
         }
     }
     /* partial of a random jet vs the monomial rule on exponent vectors, V = 1..6 */
