@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._arrays import real_array
+from ._arrays import load_into, real_array
 from ._core import ffi, lib
 from ._status import check
 from .fuzzy import FuzzyBasis
@@ -142,21 +142,6 @@ def _fill_config(cfg: AgentConfig, n_slots: int):
     return c
 
 
-def _load(dst: np.ndarray, value, name: str) -> None:
-    """Copy value into the preallocated float64 array dst, checking its shape and type."""
-    try:
-        src = value if isinstance(value, np.ndarray) else np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of real numbers ({exc})") from None
-    if src.shape != dst.shape:
-        want = "(" + ", ".join(str(d) for d in dst.shape) + ")"
-        raise ValueError(f"{name} must have shape {want}, got {src.shape}")
-    try:
-        np.copyto(dst, src, casting="same_kind")
-    except TypeError as exc:
-        raise TypeError(f"{name} must be an array of real numbers ({exc})") from None
-
-
 class Agent:
     """fc_agent with its own workspace, input buffers and output."""
 
@@ -218,13 +203,13 @@ class Agent:
 
     def _inputs(self, x, x_nb, a_nb, mu, yr) -> float:
         n = self.order
-        _load(self._x, x, "x")
-        _load(self._xnb, np.zeros((0, n)) if x_nb is None else x_nb, "x_nb")
-        _load(self._anb, np.zeros(0) if a_nb is None else a_nb, "a_nb")
+        load_into(self._x, x, "x")
+        load_into(self._xnb, np.zeros((0, n)) if x_nb is None else x_nb, "x_nb")
+        load_into(self._anb, np.zeros(0) if a_nb is None else a_nb, "a_nb")
         if yr is None:
             self._yr.fill(0.0)
         else:
-            _load(self._yr, yr, "yr")
+            load_into(self._yr, yr, "yr")
         return float(mu)
 
     def _result(self) -> dict:
