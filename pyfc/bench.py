@@ -245,20 +245,15 @@ def time_kernels(min_time: float) -> dict:
 # ------------------------------------------------------------------ the closed loop
 
 class ClosedLoopC:
-    """A scenario's closed loop in C (pyfc_sim_run, the loop of pyfc.sim) with nothing
+    """A scenario's closed loop in C (pyfc.sim.CLoop, the loop of simulate) with nothing
     recorded and the reference table prepared beforehand: the loop's bare cost."""
 
     def __init__(self, sc):
-        if not isinstance(sc.plant, ExamplePlant):
-            raise ValueError("the C closed loop needs a C plant (example1 or example2)")
+        from .sim import CLoop
+
         self.sc = sc
         self.ctrl = Controllers(sc.configs, sc.graph)
-        N, n = sc.n_agents, sc.order
-        self.N, self.n = N, n
-        self.work = np.empty(self.ctrl.workspace_size + 4 * N * n)
-        self.u, self.qu = np.empty(N), np.empty(N)
-        self.ticks_done = ffi.new("long *")
-        self.failed = ffi.new("int *")
+        self.loop = CLoop(sc, self.ctrl)
 
     def reference_table(self, ticks: int) -> tuple[np.ndarray, int]:
         """The rows of y_r derivatives simulate uses, t = k dt; one row (stride 0) when y_r is constant."""
@@ -270,13 +265,8 @@ class ClosedLoopC:
         self.ctrl.reset()
         x = np.array(self.sc.x0, dtype=np.float64, order="C")
         yr, stride = yr_table if yr_table is not None else self.reference_table(ticks)
-        c = self.ctrl._c
-        buf = lambda a: ffi.from_buffer("fc_real[]", a)  # noqa: E731
-        st = lib.pyfc_sim_run(self.ctrl._agents, self.N, self.ctrl.max_slots, c["idx"], c["w"], c["mu"],
-                              self.sc.plant._p, self.sc.substeps, buf(x), buf(yr), stride, self.sc.dt, 0, ticks,
-                              buf(self.work), self.work.size, buf(self.u), buf(self.qu), ffi.NULL,
-                              self.ticks_done, self.failed)
-        return {"status": st, "ticks": self.ticks_done[0], "failed": self.failed[0], "x_final": x}
+        st, done, failed = self.loop.run(ffi.from_buffer("fc_real[]", x), yr, stride, 0, ticks)
+        return {"status": st, "ticks": done, "failed": failed, "x_final": x}
 
 
 def ring_scenario(N: int):

@@ -153,31 +153,50 @@ def _reference_rows(sc: Scenario, first: int, count: int, dt: float) -> tuple[np
     return np.ascontiguousarray([ref.derivatives(k * dt, n) for k in range(first, first + count)]), n + 1
 
 
+def _buf(a: np.ndarray):
+    return ffi.from_buffer("fc_real[]", a)
+
+
+class CLoop:
+    """pyfc_sim_run bound to a scenario with a C plant and its Controllers: the buffers
+    one call needs, made once."""
+
+    def __init__(self, sc: Scenario, ctrl: Controllers, dt: float | None = None):
+        if not isinstance(sc.plant, ExamplePlant):
+            raise ValueError("the C closed loop needs a C plant (plant.model example1 or example2)")
+        N, n = sc.n_agents, sc.order
+        self.sc, self.ctrl, self.dt = sc, ctrl, sc.dt if dt is None else float(dt)
+        self.work = np.empty(ctrl.workspace_size + 4 * N * n)
+        self.u, self.qu = np.empty(N), np.empty(N)
+        self._done, self._failed = ffi.new("long *"), ffi.new("int *")
+
+    def run(self, x_c, yr: np.ndarray, stride: int, first: int, count: int, rec=ffi.NULL) -> tuple[int, int, int]:
+        """Ticks first..first+count-1 on the state buffer x_c: (status, ticks done, failing agent)."""
+        sc, ctrl, c = self.sc, self.ctrl, self.ctrl._c
+        st = lib.pyfc_sim_run(ctrl._agents, sc.n_agents, ctrl.max_slots, c["idx"], c["w"], c["mu"], sc.plant._p,
+                              sc.substeps, x_c, _buf(yr), stride, self.dt, first, count, _buf(self.work),
+                              self.work.size, _buf(self.u), _buf(self.qu), rec, self._done, self._failed)
+        return st, self._done[0], self._failed[0]
+
+
 def _run_c(sc, ctrl, x, dt, steps, X, U, QU, TH, LAM, progress):
-    N, n, M = sc.n_agents, sc.order, TH.shape[3]
-    work = np.empty(ctrl.workspace_size + 4 * N * n)
-    u, qu = np.empty(N), np.empty(N)
-    buf = lambda a: ffi.from_buffer("fc_real[]", a)  # noqa: E731
+    loop = CLoop(sc, ctrl, dt)
     # the record points into the result arrays, which outlive the run
     rec = ffi.new("pyfc_sim_record *")
-    rec.x, rec.u, rec.qu = buf(X), buf(U), buf(QU)
-    setattr(rec, "lambda", buf(LAM))  # a Python keyword
+    rec.x, rec.u, rec.qu = _buf(X), _buf(U), _buf(QU)
+    setattr(rec, "lambda", _buf(LAM))  # a Python keyword
     if ctrl.n_rules:  # else theta stays 0, as in the Python loop
-        rec.theta, rec.rules = buf(TH), M
-    done_c, failed = ffi.new("long *"), ffi.new("int *")
-    c = ctrl._c
-    x_c = buf(x)
+        rec.theta, rec.rules = _buf(TH), TH.shape[3]
+    x_c = _buf(x)
     chunk = max(1, -(-steps // CHUNKS))
     done = 0
     while done < steps:
         count = min(chunk, steps - done)
         yr, stride = _reference_rows(sc, done, count, dt)
-        st = lib.pyfc_sim_run(ctrl._agents, N, ctrl.max_slots, c["idx"], c["w"], c["mu"], sc.plant._p, sc.substeps,
-                              x_c, buf(yr), stride, dt, done, count, buf(work), work.size, buf(u), buf(qu), rec,
-                              done_c, failed)
-        done += done_c[0]
+        st, ticks, failed = loop.run(x_c, yr, stride, done, count, rec)
+        done += ticks
         if st != lib.FC_OK:
-            return done, _failure(done * dt, failed[0], st)
+            return done, _failure(done * dt, failed, st)
         if progress is not None:
             progress(done)
     return done, None
