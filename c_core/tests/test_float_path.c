@@ -78,7 +78,10 @@ static int example_config(fc_agent_config *c, int ex, int i)
     /* rho rounded once from double, as pyfc sets it (rho_from_delta(0.1)); fw_config.h
      * divides in fc_real, which in float is one ulp off */
     c->quantizer.rho = R((1.0 - 0.1) / (1.0 + 0.1));
-    if (g_design == DESIGN_FIRMWARE_ROOT) {
+    if (g_design == DESIGN_CAPPED) {
+        fw_capped_design(c);
+    } else if (g_design == DESIGN_FIRMWARE_ROOT) {
+        fw_capped_design(c);
         c->root_mode = FC_ROOT_SMOOTH;
         c->root_eps = R(FIRMWARE_ROOT_EPS);
     } else if (g_design == DESIGN_ROBUST || g_design == DESIGN_ROBUST_FLOAT32) {

@@ -4,7 +4,9 @@
  *
  *   fw_example1_config(c, i)   agent i (0-based) of Example 1 (n = 2)
  *   fw_example2_config(c, i)   agent i (0-based) of Example 2 (n = 3)
- * Both with the scenarios' exact root and phi_max = 10.
+ * Both with the scenarios' robust design (docs/regularisation.md), with the
+ * state resolution of this firmware's measurements (FW_STATE_RESOLUTION);
+ * fw_capped_design() turns a configuration into the earlier capped design.
  *
  * Header-only (static functions) so that each program compiles it unchanged
  * with the firmware's -Werror flags. */
@@ -26,6 +28,10 @@
 /* CAN codec: classic CAN, int16 with the protocol's default lsb 2^-12 (docs/can.md) */
 #define FW_STATE_LSB FW_R(1.0 / 4096.0)
 #define FW_REF_LSB FW_R(1.0 / 4096.0)
+/* The rounding of the x_1 values the agent receives: float32 at |x| <= 2 (2^-23)
+ * plus half the CAN lsb of the neighbours' states: the robust design smooths
+ * its roots at the noise this leaves (fc_agent_config.state_resolution). */
+#define FW_STATE_RESOLUTION FW_R(1.0 / 8388608.0 + 1.0 / 8192.0)
 /* Example 1 plant */
 #define FW_DIST_A FW_P(0.02)
 #define FW_DIST_W FW_P(0.005)
@@ -67,8 +73,11 @@ static inline fc_status fw_fls(fc_fuzzy *f, int n_inputs)
 
 /* What both examples share (pyfc/scenarios/example{1,2}.toml): order n, 2
  * slots, powers 3, chi 0.01, eta 1, eps_bar 0.01, kappa 0.01, delta 0.1, the
- * exact root, phi_max 10, the relay hysteresis quantizer with rho = 0.9/1.1
- * (u_min per example), the basis above at step n with theta0 = 0.2. */
+ * exact root with the robust design (phi_max 3, the roots smoothed at
+ * FW_STATE_RESOLUTION's noise and their derivatives at 1e-5, lambda below the
+ * sampled-loop gain bound 0.5, |theta| <= 10), the relay hysteresis quantizer
+ * with rho = 0.9/1.1 (u_min per example), the basis above at step n with
+ * theta0 = 0.2. */
 static inline fc_status fw_common_config(fc_agent_config *c, int n, fc_real u_min)
 {
     memset(c, 0, sizeof *c);
@@ -85,7 +94,11 @@ static inline fc_status fw_common_config(fc_agent_config *c, int n, fc_real u_mi
     c->delta = FW_R(0.1);
     c->root_mode = FC_ROOT_EXACT;
     c->root_eps = FW_R(1e-3);
-    c->phi_max = FW_R(10);
+    c->phi_max = FW_R(3);
+    c->state_resolution = FW_STATE_RESOLUTION;
+    c->root_slope_eps = FW_R(1e-5);
+    c->gain_bound = FW_R(0.5);
+    c->theta_max = FW_R(10);
     c->has_fls[n - 1] = 1;
     for (int w = 0; w < 5; w++)
         c->theta0[n - 1][w] = FW_R(0.2);
@@ -95,6 +108,13 @@ static inline fc_status fw_common_config(fc_agent_config *c, int n, fc_real u_mi
     c->quantizer.rho = FW_R(0.9) / FW_R(1.1);
     c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
     return fw_fls(&c->fls[n - 1], n);
+}
+
+/* The earlier capped design: the exact root and phi_max = 10, nothing else. */
+static inline void fw_capped_design(fc_agent_config *c)
+{
+    c->phi_max = FW_R(10);
+    c->state_resolution = c->root_slope_eps = c->gain_bound = c->theta_max = FW_R(0);
 }
 
 /* Example 1, agent i (0-based). */
@@ -146,8 +166,8 @@ static inline fc_status fw_example2_config(fc_agent_config *c, int i)
 #if FC_MAX_ORDER >= 4
 /* order4-ring (pyfc/scenarios/order4-ring.toml), agent 1 (index 0): n = 4, 3 slots
  * (agents 2, 4, 6), powers 1, the basis above at step 4 only (theta0 = 0), kappa 0.1,
- * stage 1 with c 4, eta 0.05, chi 2, the exact root and the robust design's phi_max 3,
- * gain bound 0.5 and |theta| <= 10 (exact states: no state resolution). Needs the
+ * stage 1 with c 4, eta 0.05, chi 2, the exact root and the robust design (exact
+ * states: no state resolution). Needs the
  * default capacities (FC_MAX_ORDER 4). */
 #define FW_RING_SLOTS 3
 static const fc_real fw_ring_x0[4][4] = {{FW_R(0.3), FW_R(0), FW_R(0), FW_R(0)},
@@ -163,10 +183,7 @@ static inline fc_status fw_order4_ring_config(fc_agent_config *c)
     const fc_status st = fw_common_config(c, 4, FW_R(0.01));
     c->eta[0] = FW_R(0.05);
     c->chi[0] = FW_R(2);
-    c->phi_max = FW_R(3);
-    c->root_slope_eps = FW_R(1e-5);
-    c->gain_bound = FW_R(0.5);
-    c->theta_max = FW_R(10);
+    c->state_resolution = FW_R(0); /* exact states */
     c->n_slots = FW_RING_SLOTS;
     for (int q = 0; q < 4; q++) {
         c->c[q] = cc[q];
