@@ -58,4 +58,7 @@ for real in OFF ON; do
     ctest --test-dir "$BUILD_ROOT/cmake-$real" --output-on-failure
 done
 
+stage "fuzzing: every c_core/fuzz target for ${FUZZ_SECONDS:-30} s from its seed corpus (libFuzzer, ASan + UBSan)"
+"${MAKE[@]}" -C fuzz smoke SECONDS="${FUZZ_SECONDS:-30}" BUILD="$BUILD_ROOT/fuzz"
+
 printf '\n==== C checks: all %d stages passed ====\n' "$n_stage"

@@ -231,6 +231,8 @@ def test_c_pack_leaves_the_frame_untouched_on_error(values):
     (Group("int16", 0.0), Group(), 2, "FC_E_CAN_LSB"), (Group("int16", -LSB), Group(), 2, "FC_E_CAN_LSB"),
     (Group("int16", math.nan), Group(), 2, "FC_E_CAN_LSB"), (Group(), Group("int24", math.inf), 2, "FC_E_CAN_LSB"),
     (Group("int16", (LSB, 0.0)), Group(), 2, "FC_E_CAN_LSB"),
+    # regression (fuzzing, F2): the top code times lsb overflowed to +-inf on unpack
+    (Group("int16", 1e304), Group(), 2, "FC_E_CAN_LSB"), (Group(), Group("int24", 2.2e301), 2, "FC_E_CAN_LSB"),
     (Group(), Group("int24"), 4, "FC_E_CAN_VALUES")])  # 5 reference values would need 3 int24 frames
 def test_codec_rejects_bad_layouts(state, reference, order, status):
     with pytest.raises(ValueError, match=status):
@@ -396,6 +398,16 @@ def test_counter_tick_is_the_latest_tick_with_that_counter(counter, now):
     t = counter_tick(counter, now)
     assert t == brute_force_tick(counter, now)
     assert t <= now and now - t < 256 and t % 256 == counter
+
+
+def test_counter_tick_refuses_a_tick_below_the_range():
+    # regression (fuzzing, F1): the C core computed LONG_MIN - back, a signed overflow
+    lo = -2**63
+    assert counter_tick(0, lo) == lo
+    with pytest.raises(ValueError, match="below the tick range"):
+        counter_tick(1, lo)
+    with pytest.raises(ValueError, match="now must be a tick"):
+        counter_tick(0, 2**63)
 
 
 def test_counter_tick_exhaustive_near_zero():

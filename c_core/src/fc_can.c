@@ -65,7 +65,8 @@ static fc_status group_init(fc_can_group *g, const fc_can_layout *l)
             return FC_E_CAN_FD;
     } else {
         for (int k = 0; k < l->n_values; k++)
-            if (!FC_IS_FINITE(l->lsb[k]) || !(l->lsb[k] > FC_R(0)))
+            if (!FC_IS_FINITE(l->lsb[k]) || !(l->lsb[k] > FC_R(0)) ||
+                l->lsb[k] > FC_REAL_MAX / (fc_real)raw_max(l->encoding)) /* every code decodes finite */
                 return FC_E_CAN_LSB;
         for (int k = l->n_values; k < FC_CAN_MAX_VALUES; k++)
             out.layout.lsb[k] = FC_R(0);
@@ -331,9 +332,14 @@ fc_status fc_can_unpack(const fc_can_codec *c, const fc_can_frame *f, fc_can_mes
     return FC_OK;
 }
 
-long fc_can_counter_tick(uint8_t counter, long now)
+fc_status fc_can_counter_tick(uint8_t counter, long now, long *tick)
 {
+    if (!tick)
+        return FC_E_NULL;
     const long now_mod = ((now % 256) + 256) % 256; /* C's % truncates toward 0 for negative now */
     const long back = (now_mod - (long)counter + 256) % 256;
-    return now - back;
+    if (now < LONG_MIN + back) /* the tick would not fit in a long */
+        return FC_E_CAN_TICK;
+    *tick = now - back;
+    return FC_OK;
 }

@@ -86,7 +86,7 @@ fc_can_link_outcome fc_can_link_accept(fc_can_link *lt, const fc_can_message *ms
 {
     if (!lt || !msg || msg->kind != lt->cfg.kind || msg->part < 0 || msg->part >= lt->group.parts ||
         msg->first != msg->part * lt->group.per_frame || msg->count < 1 ||
-        msg->first + msg->count > lt->group.layout.n_values)
+        msg->first + msg->count > lt->group.layout.n_values || now < 0 || now > FC_CAN_LINK_TICK_MAX)
         return FC_CAN_LINK_IGNORED;
     if (lt->cfg.kind == FC_CAN_KIND_STATE) {
         if (msg->agent == lt->cfg.own) {
@@ -107,7 +107,8 @@ fc_can_link_outcome fc_can_link_accept(fc_can_link *lt, const fc_can_message *ms
         lt->stats.out_of_range++;
         return FC_CAN_LINK_OUT_OF_RANGE;
     }
-    const long tick = fc_can_counter_tick(msg->counter, now + 1);
+    long tick;
+    (void)fc_can_counter_tick(msg->counter, now + 1, &tick); /* cannot fail: now + 1 >= 1 */
     if (tick <= lt->tick[b] || tick < now - STALE_WINDOW) {
         lt->stats.stale++;
         return FC_CAN_LINK_STALE;
@@ -134,6 +135,8 @@ fc_status fc_can_link_snapshot(fc_can_link *lt, long now, fc_real *x, fc_real *a
 {
     if (!lt)
         return FC_E_NULL;
+    if (now < 0 || now > FC_CAN_LINK_TICK_MAX)
+        return FC_E_CAN_TICK;
     const unsigned complete = (1u << lt->group.parts) - 1u;
     const int n = lt->group.layout.n_values;
     for (int b = 0; b < lt->cfg.n_slots; b++) {

@@ -16,6 +16,7 @@
 #define FC_FABS fabsf
 #define FC_POW powf
 #define FC_REAL_MAX FLT_MAX
+#define FC_REAL_MIN FLT_MIN /* the smallest normal number */
 #else
 #define FC_EXP exp
 #define FC_SQRT sqrt
@@ -24,6 +25,7 @@
 #define FC_FABS fabs
 #define FC_POW pow
 #define FC_REAL_MAX DBL_MAX
+#define FC_REAL_MIN DBL_MIN
 #endif
 
 #define FC_PR(x) ((fc_plant_real)(x))

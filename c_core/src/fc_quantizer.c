@@ -10,7 +10,7 @@ fc_status fc_quantizer_init(fc_quantizer *q, const fc_quantizer_config *cfg)
         return FC_E_QUANT_KIND;
     if (cfg->reading != FC_HYST_RELAY && cfg->reading != FC_HYST_LITERAL)
         return FC_E_QUANT_READING;
-    if (!FC_IS_FINITE(cfg->u_min) || !(cfg->u_min > FC_R(0)))
+    if (!FC_IS_FINITE(cfg->u_min) || !(cfg->u_min >= FC_R(2) * FC_REAL_MIN)) /* thresholds stay normal */
         return FC_E_QUANT_UMIN;
     if (!FC_IS_FINITE(cfg->rho) || !(cfg->rho > FC_R(0)) || !(cfg->rho < FC_R(1)))
         return FC_E_QUANT_RHO;

@@ -7,6 +7,7 @@
 
 #include "pyfc/fc.h"
 #include "test_util.h"
+#include "fc_math.h" /* FC_REAL_MAX */
 #include "../examples/firmware/fw_config.h"
 
 #define R(x) ((fc_real)(x))
@@ -122,8 +123,57 @@ static void test_errors_lose_nothing(void)
     errors_lose_nothing(FC_KERNEL_CLOSED);
 }
 
-/* The kernel request is validated: unknown values, and the closed form where it
- * does not apply (a basis before the last step); AUTO falls back to the jets. */
+/* regression (fuzzing, F3): with a huge dt, theta + dt theta_dot can overflow while
+ * lambda + dt lambda_dot stays finite. The step must refuse exactly when some updated
+ * estimate would not be finite, before committing any (tested without the gain bound
+ * and the theta box, which would otherwise stop it first). */
+static void test_overflowing_theta_update_is_refused(void)
+{
+    fc_agent_config c;
+    fc_agent a, before;
+    fc_agent_output o;
+    example1_config(&c, 0);
+    c.gain_bound = R(0);
+    c.theta_max = R(0);
+    CHECK(fc_agent_init(&a, &c) == FC_OK);
+    const fc_real xnb[4] = {R(0.65), R(0.6), R(0.75), R(0.6)};
+    const fc_real w[2] = {R(1), R(1)}, yr[3] = {R(2), R(0), R(0)};
+    int theta_only = 0, refused = 0;
+    for (int k = 0; k < 40; k++) {
+        const fc_real x[2] = {R(0.6), R(0.45) + R(0.25) * (fc_real)k};
+        CHECK(fc_agent_eval(&a, x, xnb, w, R(1), yr, NULL, 0, &o) == FC_OK);
+        fc_real th = R(0), lam = R(0);
+        for (int m = 0; m < c.fls[1].n_rules; m++)
+            th = FC_FABS(o.theta_dot[1][m]) > th ? FC_FABS(o.theta_dot[1][m]) : th;
+        for (int l = 0; l < 2; l++)
+            lam = FC_FABS(o.lambda_dot[l]) > lam ? FC_FABS(o.lambda_dot[l]) : lam;
+        if (!(th > R(4)))
+            continue;
+        const fc_real dt = FC_REAL_MAX / th * R(2); /* finite; dt theta_dot overflows */
+        int overflow = 0, lam_overflow = 0;
+        for (int l = 0; l < 2; l++)
+            lam_overflow |= !isfinite(a.lambda[l] + dt * o.lambda_dot[l]);
+        for (int m = 0; m < c.fls[1].n_rules; m++)
+            overflow |= !isfinite(a.theta[1][m] + dt * o.theta_dot[1][m]);
+        overflow |= lam_overflow;
+        theta_only |= overflow && !lam_overflow;
+        memcpy(&before, &a, sizeof a);
+        const fc_status st = fc_agent_step(&a, x, xnb, w, R(1), yr, dt, NULL, 0, &o);
+        if (overflow) {
+            CHECKF(st == FC_E_NONFINITE_RESULT, "dt %g: %s", (double)dt, fc_status_name(st));
+            CHECK(memcmp(&before, &a, sizeof a) == 0);
+            refused++;
+        } else {
+            fc_agent_reset(&a);
+        }
+    }
+    CHECK(refused > 0);
+    CHECK(theta_only); /* the case F3 missed: only theta's update overflows */
+    /* an agent refused that way steps normally afterwards: it is not stuck */
+    const fc_real x0[2] = {R(0.6), R(0.45)};
+    CHECK(fc_agent_step(&a, x0, xnb, w, R(1), yr, R(0.01), NULL, 0, &o) == FC_OK);
+}
+
 static void test_kernel_choice(void)
 {
     fc_agent_config c;
@@ -255,6 +305,7 @@ int main(void)
 {
     RUN(test_init_rejects_each_bad_parameter);
     RUN(test_errors_lose_nothing);
+    RUN(test_overflowing_theta_update_is_refused);
     RUN(test_kernel_choice);
     RUN(test_example1_closed_loop_converges);
 #if FC_MAX_ORDER >= 4

@@ -7,6 +7,7 @@
 
 #include "pyfc/fc.h"
 #include "test_util.h"
+#include "fc_math.h" /* FC_REAL_MAX */
 
 #define R(x) ((fc_real)(x))
 #define LSB12 (R(1) / R(4096))
@@ -327,14 +328,51 @@ static void test_crc_values(void)
     CHECK(collisions == 0);
 }
 
+static long tick_of(uint8_t counter, long now)
+{
+    long t = 12345;
+    CHECK(fc_can_counter_tick(counter, now, &t) == FC_OK);
+    return t;
+}
+
 static void test_counter_tick(void)
 {
-    CHECK(fc_can_counter_tick(5, 5) == 5);
-    CHECK(fc_can_counter_tick(4, 5) == 4);
-    CHECK(fc_can_counter_tick(6, 5) == 5 - 255);
-    CHECK(fc_can_counter_tick(255, 256) == 255);
-    CHECK(fc_can_counter_tick(0, 1000) == 768);
-    CHECK(fc_can_counter_tick(255, -255) == -257); /* -257 is 255 mod 256 */
+    CHECK(tick_of(5, 5) == 5);
+    CHECK(tick_of(4, 5) == 4);
+    CHECK(tick_of(6, 5) == 5 - 255);
+    CHECK(tick_of(255, 256) == 255);
+    CHECK(tick_of(0, 1000) == 768);
+    CHECK(tick_of(255, -255) == -257); /* -257 is 255 mod 256 */
+    CHECK(tick_of(255, LONG_MAX) == LONG_MAX); /* LONG_MAX is 255 mod 256 */
+    CHECK(tick_of(0, LONG_MIN) == LONG_MIN);   /* LONG_MIN is 0 mod 256 */
+    /* regression (fuzzing, F1): LONG_MIN - 255 overflowed a signed long */
+    long t = 7;
+    CHECK(fc_can_counter_tick(1, LONG_MIN, &t) == FC_E_CAN_TICK && t == 7);
+    CHECK(fc_can_counter_tick(255, LONG_MIN + 254, &t) == FC_E_CAN_TICK && t == 7);
+    CHECK(fc_can_counter_tick(0, 0, NULL) == FC_E_NULL);
+}
+
+/* regression (fuzzing, F2): an lsb so large that a code decodes to +-Inf */
+static void test_lsb_bound(void)
+{
+    fc_can_codec c;
+    fc_can_layout st = {FC_CAN_INT16, 2, {R(1), R(1)}}, ref = {FC_CAN_INT24, 3, {R(1), R(1), R(1)}};
+    st.lsb[1] = FC_REAL_MAX / R(32767);
+    CHECK(fc_can_codec_init(&c, &st, &ref) == FC_OK);
+    st.lsb[1] = FC_REAL_MAX / R(32000);
+    CHECK(fc_can_codec_init(&c, &st, &ref) == FC_E_CAN_LSB);
+    st.lsb[1] = R(1);
+    ref.lsb[2] = FC_REAL_MAX / R(8388000);
+    CHECK(fc_can_codec_init(&c, &st, &ref) == FC_E_CAN_LSB);
+    ref.lsb[2] = FC_REAL_MAX / R(8388607);
+    CHECK(fc_can_codec_init(&c, &st, &ref) == FC_OK);
+    /* the largest code then decodes finite */
+    fc_can_frame f;
+    fc_can_message m;
+    const fc_real yr[3] = {R(0), R(0), R(0.999) * FC_REAL_MAX};
+    unsigned oor = 9;
+    CHECK(fc_can_pack_reference(&c, 1, yr, 3, &f, &oor) == FC_OK && oor == 0);
+    CHECK(fc_can_unpack(&c, &f, &m) == FC_OK && isfinite(m.value[0]) && !m.invalid);
 }
 
 int main(void)
@@ -349,5 +387,6 @@ int main(void)
     RUN(test_lengths_formats_and_ids_outside_the_protocol);
     RUN(test_crc_values);
     RUN(test_counter_tick);
+    RUN(test_lsb_bound);
     return tu_summary();
 }

@@ -7,7 +7,7 @@ import can
 import numpy as np
 
 from .. import _backend
-from .._core import lib
+from .._core import ffi, lib
 from .._status import message, name
 from .encoding import DEFAULT, Encoding
 
@@ -133,4 +133,9 @@ class Codec:
 
 def counter_tick(counter: int, now: int) -> int:
     """The latest tick <= now whose counter (mod 256) is `counter`."""
-    return int(lib.fc_can_counter_tick(counter & 0xFF, now))
+    if not -2**63 <= now < 2**63:
+        raise ValueError(f"now must be a tick in [-2**63, 2**63), not {now}")
+    tick = ffi.new("long *")
+    if lib.fc_can_counter_tick(counter & 0xFF, now, tick) != lib.FC_OK:
+        raise ValueError(f"now = {now}: the tick with counter {counter & 0xFF} would lie below the tick range")
+    return int(tick[0])

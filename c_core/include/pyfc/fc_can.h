@@ -133,7 +133,8 @@ fc_status fc_can_pack_state(const fc_can_codec *c, int agent, int part, const fc
  * untouched on error. */
 fc_status fc_can_unpack(const fc_can_codec *c, const fc_can_frame *f, fc_can_message *msg);
 
-/* Tick of a counter, as the latest tick <= now with that counter modulo 256. */
-long fc_can_counter_tick(uint8_t counter, long now);
+/* *tick = the latest tick <= now with that counter modulo 256; FC_E_CAN_TICK
+ * (and *tick untouched) when that tick is below LONG_MIN. */
+fc_status fc_can_counter_tick(uint8_t counter, long now, long *tick);
 
 #endif /* PYFC_FC_CAN_H */

@@ -35,6 +35,9 @@
 #error "FC_CAN_LINK_PENDING must be in 1..64"
 #endif
 #define FC_CAN_LINK_NEVER (-1000000000L) /* the tick of a slot never heard */
+/* Ticks ("now") run from 0 to FC_CAN_LINK_TICK_MAX, so that the ages below fit in a
+ * long: 1.1e9 with a 32-bit long (130 days at 100 Hz), about 9.2e18 with 64 bits. */
+#define FC_CAN_LINK_TICK_MAX (LONG_MAX + FC_CAN_LINK_NEVER - 1L)
 
 typedef struct {
     int kind;      /* FC_CAN_KIND_STATE: neighbours' states; FC_CAN_KIND_REFERENCE: the master's reference */
@@ -83,12 +86,14 @@ fc_status fc_can_link_init(fc_can_link *lt, const fc_can_link_config *cfg, const
 /* Forgets every value and held part, zeroes the statistics. */
 void fc_can_link_reset(fc_can_link *lt);
 
-/* Takes one decoded message received during tick `now`; returns what became of it. */
+/* Takes one decoded message received during tick `now`; returns what became of it
+ * (IGNORED, not counted, for a now outside 0..FC_CAN_LINK_TICK_MAX). */
 fc_can_link_outcome fc_can_link_accept(fc_can_link *lt, const fc_can_message *msg, long now);
 
 /* The view for the control step of tick `now`: x[n_slots][n_values], a[n_slots]
  * (the weight, 0 when lost), age[n_slots] = now - tick of the value. Any
- * output may be NULL. Advances the loss and recovery bookkeeping. */
+ * output may be NULL. Advances the loss and recovery bookkeeping. FC_E_CAN_TICK (nothing changed)
+ * for a now outside 0..FC_CAN_LINK_TICK_MAX. */
 fc_status fc_can_link_snapshot(fc_can_link *lt, long now, fc_real *x, fc_real *a, long *age);
 
 /* 1 when every slot that is not lost and not yet at tick `now` holds all

@@ -9,6 +9,7 @@
 /* cffi parses these headers after preprocessing with FC_CDEF_PARSE defined;
  * it knows the fixed-width types itself and cannot parse libc's headers. */
 #ifndef FC_CDEF_PARSE
+#include <limits.h>
 #include <stddef.h>
 #include <stdint.h>
 #endif

@@ -22,7 +22,7 @@
     X(FC_E_FUZZY_WIDTH, "fuzzy widths (sigma) must be finite and > 0")                 \
     X(FC_E_QUANT_KIND, "quantizer kind must be FC_QUANT_NONE, _LOG or _HYSTERESIS")    \
     X(FC_E_QUANT_READING, "hysteresis reading must be FC_HYST_RELAY or FC_HYST_LITERAL") \
-    X(FC_E_QUANT_UMIN, "quantizer u_min must be finite and > 0")                       \
+    X(FC_E_QUANT_UMIN, "quantizer u_min must be finite and >= 2 x the smallest normal number (2 DBL_MIN; float: 2 FLT_MIN), so that its thresholds keep full precision")                       \
     X(FC_E_QUANT_RHO, "quantizer rho must be finite and lie in (0, 1)")                \
     X(FC_E_QUANT_LEVELS, "quantizer n_levels must be in 1.." FC_XSTR(FC_QUANT_MAX_LEVELS))       \
     X(FC_E_QUANT_OVERFLOW, "quantizer levels overflow the scalar type: lower n_levels") \
@@ -55,7 +55,7 @@
     X(FC_E_PLANT_PARAM, "plant: n_agents >= 1, substeps >= 1, finite dt > 0 and finite t, A, w") \
     X(FC_E_CAN_ENCODING, "CAN layout: encoding must be FC_CAN_INT16, FC_CAN_INT24 or FC_CAN_FLOAT32") \
     X(FC_E_CAN_VALUES, "CAN layout: n_values must be in 1..6 (FC_CAN_INT24: 1..4)")     \
-    X(FC_E_CAN_LSB, "CAN layout: every fixed-point lsb must be finite and > 0")       \
+    X(FC_E_CAN_LSB, "CAN layout: every fixed-point lsb must be finite, > 0 and <= FC_REAL_MAX / 2^15 (int16) or 2^23 (int24), so that every code decodes to a finite value")       \
     X(FC_E_CAN_FD, "CAN layout: CAN FD frames need FC_CAN_MAX_DATA > 8 (8: a classic-CAN-only build) and >= their length") \
     X(FC_E_CAN_PART, "CAN frame: part must be in 0..parts-1 of its layout")            \
     X(FC_E_CAN_AGENT, "CAN state frame: agent must be in 1..113 (FC_CAN_MAX_AGENT)")                      \
@@ -83,7 +83,8 @@
     X(FC_E_CAN_LINK_KIND, "CAN link table: kind must be FC_CAN_KIND_STATE or FC_CAN_KIND_REFERENCE") \
     X(FC_E_CAN_LINK_SLOTS, "CAN link table: n_slots must be in 0..FC_MAX_NEIGHBOURS (1 for the reference)") \
     X(FC_E_CAN_LINK_AGENT, "CAN link table: own and n_agents in 1..113; neighbour ids distinct, in 1..n_agents, not own") \
-    X(FC_E_CAN_LINK_TIMEOUT, "CAN link table: timeout must be >= 0 ticks (0: never lost)")
+    X(FC_E_CAN_LINK_TIMEOUT, "CAN link table: timeout must be >= 0 ticks (0: never lost)") \
+    X(FC_E_CAN_TICK, "CAN tick: out of range (the counter's tick below LONG_MIN, or a link table's now outside 0..FC_CAN_LINK_TICK_MAX)")
 
 #define FC_STATUS_ENUM_ITEM(name, msg) name,
 typedef enum { FC_STATUS_LIST(FC_STATUS_ENUM_ITEM) FC_STATUS_COUNT } fc_status;
