@@ -160,7 +160,7 @@ static void test_overflowing_theta_update_is_refused(void)
         memcpy(&before, &a, sizeof a);
         const fc_status st = fc_agent_step(&a, x, xnb, w, R(1), yr, dt, NULL, 0, &o);
         if (overflow) {
-            CHECKF(st == FC_E_NONFINITE_RESULT, "dt %g: %s", (double)dt, fc_status_name(st));
+            CHECKF(st == FC_E_NONFINITE_RESULT, "dt %g: %s", (double)dt, fc_status_name((int)st));
             CHECK(memcmp(&before, &a, sizeof a) == 0);
             refused++;
         } else {
