@@ -379,6 +379,8 @@ fc_status fc_agent_lambda_max(const fc_agent *a, const fc_real *a_nb, fc_real mu
 {
     if (!a || !lambda_max || (a->cfg.n_slots > 0 && !a_nb))
         return FC_E_NULL;
+    if (a->cfg.order < 1 || a->cfg.order > FC_MAX_ORDER || a->cfg.n_slots < 0 || a->cfg.n_slots > FC_MAX_NEIGHBOURS)
+        return FC_E_NOT_INITIALISED;
     if (!finite_pos(dt))
         return FC_E_AGENT_DT;
     const fc_agent_config *c = &a->cfg;

@@ -117,7 +117,7 @@ static uint16_t crc16_byte(uint16_t crc, uint8_t b)
 uint8_t fc_can_crc8(uint32_t id, const uint8_t *data, int len)
 {
     uint8_t crc = crc8_byte(crc8_byte(0xFFu, (uint8_t)(id & 0xFFu)), (uint8_t)((id >> 8) & 0x07u));
-    for (int i = 0; i < len; i++)
+    for (int i = 0; data && i < len; i++) /* NULL data: the ID alone */
         crc = crc8_byte(crc, data[i]);
     return (uint8_t)(crc ^ 0xFFu);
 }
@@ -125,7 +125,7 @@ uint8_t fc_can_crc8(uint32_t id, const uint8_t *data, int len)
 uint16_t fc_can_crc16(uint32_t id, const uint8_t *data, int len)
 {
     uint16_t crc = crc16_byte(crc16_byte(0xFFFFu, (uint8_t)(id & 0xFFu)), (uint8_t)((id >> 8) & 0x07u));
-    for (int i = 0; i < len; i++)
+    for (int i = 0; data && i < len; i++)
         crc = crc16_byte(crc, data[i]);
     return crc;
 }
@@ -196,6 +196,8 @@ static fc_status pack_group(const fc_can_group *g, uint32_t id, int part, const 
 {
     if (!values || !out)
         return FC_E_NULL;
+    if (g->parts < 1) /* a codec that fc_can_codec_init never accepted */
+        return FC_E_NOT_INITIALISED;
     if (part < 0 || part >= g->parts)
         return FC_E_CAN_PART;
     const int first = part * g->per_frame;
@@ -278,6 +280,8 @@ fc_status fc_can_unpack(const fc_can_codec *c, const fc_can_frame *f, fc_can_mes
 {
     if (!c || !f || !msg)
         return FC_E_NULL;
+    if (c->state.parts < 1 || c->reference.parts < 1)
+        return FC_E_NOT_INITIALISED;
     fc_can_message m;
     const fc_can_group *g;
     m.agent = m.part = m.first = m.count = 0;

@@ -135,6 +135,8 @@ fc_status fc_can_link_snapshot(fc_can_link *lt, long now, fc_real *x, fc_real *a
 {
     if (!lt)
         return FC_E_NULL;
+    if (lt->cfg.kind != FC_CAN_KIND_STATE && lt->cfg.kind != FC_CAN_KIND_REFERENCE)
+        return FC_E_NOT_INITIALISED;
     if (now < 0 || now > FC_CAN_LINK_TICK_MAX)
         return FC_E_CAN_TICK;
     const unsigned complete = (1u << lt->group.parts) - 1u;
@@ -181,7 +183,7 @@ fc_status fc_can_link_snapshot(fc_can_link *lt, long now, fc_real *x, fc_real *a
 
 int fc_can_link_has_fresh(const fc_can_link *lt, long now)
 {
-    if (!lt)
+    if (!lt || (lt->cfg.kind != FC_CAN_KIND_STATE && lt->cfg.kind != FC_CAN_KIND_REFERENCE))
         return 0;
     const unsigned complete = (1u << lt->group.parts) - 1u;
     for (int b = 0; b < lt->cfg.n_slots; b++) {

@@ -88,6 +88,9 @@ static fc_plant_real powi(fc_plant_real a, int k)
 
 fc_plant_real fc_expr_eval(const fc_expr *e, fc_plant_real t, const fc_plant_real *x)
 {
+    /* what init did not accept (a zeroed or failed program has depth 0) cannot run */
+    if (!e || e->n_ops < 0 || e->n_ops > FC_EXPR_MAX_OPS || (e->n_ops > 0 && e->depth < 1) || (!x && e->state_mask))
+        return (fc_plant_real)NAN;
     /* The top of the stack lives in `top`, the values below it in s[0..sp-1] (s[0]
      * holds the initial 0 pushed down by the first operand). fc_expr_init proved that
      * every operation finds its operands and that sp stays within FC_EXPR_MAX_STACK. */

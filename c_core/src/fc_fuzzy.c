@@ -38,6 +38,8 @@ fc_status fc_fuzzy_eval(const fc_fuzzy *f, const fc_real *x, fc_real *phi, fc_re
     if (!f || !x || !phi)
         return FC_E_NULL;
     const int n = f->n_inputs, m = f->n_rules;
+    if (n < 1 || n > FC_MAX_FLS_INPUTS || m < 1 || m > FC_MAX_RULES)
+        return FC_E_NOT_INITIALISED;
     for (int k = 0; k < n; k++)
         if (!FC_IS_FINITE(x[k]))
             return FC_E_NONFINITE_INPUT;

@@ -113,6 +113,8 @@ fc_status fc_quantizer_step(fc_quantizer *q, fc_real u, fc_real *out)
 {
     if (!q || !out)
         return FC_E_NULL;
+    if (!(q->cfg.u_min >= FC_R(2) * FC_REAL_MIN)) /* init guarantees it: a zeroed instance fails */
+        return FC_E_NOT_INITIALISED;
     if (!FC_IS_FINITE(u))
         return FC_E_NONFINITE_INPUT;
     if (q->cfg.kind == FC_QUANT_NONE) {

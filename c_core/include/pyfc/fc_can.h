@@ -112,7 +112,8 @@ typedef struct {
  * FC_CAN_MAX_DATA) and derives parts, frame length and format. */
 fc_status fc_can_codec_init(fc_can_codec *c, const fc_can_layout *state, const fc_can_layout *reference);
 
-/* The protocol's CRC-8 over the ID and the first len bytes (classic frames). */
+/* The protocol's CRC-8 over the ID and the first len bytes (classic frames); with
+ * NULL data or len <= 0, over the ID alone. */
 uint8_t fc_can_crc8(uint32_t id, const uint8_t *data, int len);
 /* The protocol's CRC-16 over the ID and the first len bytes (FD frames). */
 uint16_t fc_can_crc16(uint32_t id, const uint8_t *data, int len);

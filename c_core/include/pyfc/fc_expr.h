@@ -59,7 +59,8 @@ typedef struct {
 fc_status fc_expr_init(fc_expr *e, int n_states);
 
 /* The value at (t, x[0..n_states-1]) of a program fc_expr_init accepted
- * (0 for the empty program). */
+ * (0 for the empty program). NaN, which the plant's RK4 refuses to commit, for a
+ * NULL program, one init never accepted, or a NULL x where the program reads states. */
 fc_plant_real fc_expr_eval(const fc_expr *e, fc_plant_real t, const fc_plant_real *x);
 
 #endif /* PYFC_FC_EXPR_H */

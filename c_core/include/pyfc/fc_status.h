@@ -84,6 +84,7 @@
     X(FC_E_CAN_LINK_SLOTS, "CAN link table: n_slots must be in 0..FC_MAX_NEIGHBOURS (1 for the reference)") \
     X(FC_E_CAN_LINK_AGENT, "CAN link table: own and n_agents in 1..113; neighbour ids distinct, in 1..n_agents, not own") \
     X(FC_E_CAN_LINK_TIMEOUT, "CAN link table: timeout must be >= 0 ticks (0: never lost)") \
+    X(FC_E_NOT_INITIALISED, "the instance was never initialised, or its init failed: call its init and check the status") \
     X(FC_E_CAN_TICK, "CAN tick: out of range (the counter's tick below LONG_MIN, or a link table's now outside 0..FC_CAN_LINK_TICK_MAX)")
 
 #define FC_STATUS_ENUM_ITEM(name, msg) name,
