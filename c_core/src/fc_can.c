@@ -150,9 +150,9 @@ static uint32_t float32_bits(fc_real v, int *fits)
     *fits = 1; /* a finite float is a float32 */
 #else
     *fits = fabs(v) <= (double)FLT_MAX; /* checked first: the conversion of a larger double is undefined */
-#endif
     if (!*fits)
         return FLOAT32_NA;
+#endif
     union {
         float f;
         uint32_t u;

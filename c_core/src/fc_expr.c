@@ -93,20 +93,46 @@ fc_plant_real fc_expr_eval(const fc_expr *e, fc_plant_real t, const fc_plant_rea
         return (fc_plant_real)NAN;
     /* The top of the stack lives in `top`, the values below it in s[0..sp-1] (s[0]
      * holds the initial 0 pushed down by the first operand). fc_expr_init proved that
-     * every operation finds its operands and that sp stays within FC_EXPR_MAX_STACK. */
+     * every operation finds its operands and that sp stays within FC_EXPR_MAX_STACK;
+     * the checks below repeat that proof per operation (one predictable branch each),
+     * so that a program changed after init reads nothing out of bounds, and the
+     * static analysers can see it. */
+    const fc_plant_real nan = (fc_plant_real)NAN;
     fc_plant_real s[FC_EXPR_MAX_STACK];
     fc_plant_real top = FC_PR(0);
     int sp = 0;
+#define PUSH(v)                                                                                    \
+    do {                                                                                           \
+        if (sp >= FC_EXPR_MAX_STACK)                                                               \
+            return nan;                                                                            \
+        s[sp++] = top;                                                                             \
+        top = (v);                                                                                 \
+    } while (0)
+#define POP_INTO(a)                                                                                \
+    do {                                                                                           \
+        if (sp < 1)                                                                                \
+            return nan;                                                                            \
+        (a) = s[--sp];                                                                             \
+    } while (0)
     for (int i = 0; i < e->n_ops; i++) {
         const fc_expr_op op = e->op[i];
+        fc_plant_real a;
         switch (op.code) {
-        case FC_EXPR_CONST: s[sp++] = top; top = e->k[op.arg]; break;
-        case FC_EXPR_T: s[sp++] = top; top = t; break;
-        case FC_EXPR_X: s[sp++] = top; top = x[op.arg]; break;
-        case FC_EXPR_ADD: top = s[--sp] + top; break;
-        case FC_EXPR_SUB: top = s[--sp] - top; break;
-        case FC_EXPR_MUL: top = s[--sp] * top; break;
-        case FC_EXPR_DIV: top = s[--sp] / top; break;
+        case FC_EXPR_CONST:
+            if (op.arg < 0 || op.arg >= e->n_consts || op.arg >= FC_EXPR_MAX_CONSTS)
+                return nan;
+            PUSH(e->k[op.arg]);
+            break;
+        case FC_EXPR_T: PUSH(t); break;
+        case FC_EXPR_X:
+            if (!x || op.arg < 0 || op.arg >= FC_MAX_ORDER)
+                return nan;
+            PUSH(x[op.arg]);
+            break;
+        case FC_EXPR_ADD: POP_INTO(a); top = a + top; break;
+        case FC_EXPR_SUB: POP_INTO(a); top = a - top; break;
+        case FC_EXPR_MUL: POP_INTO(a); top = a * top; break;
+        case FC_EXPR_DIV: POP_INTO(a); top = a / top; break;
         case FC_EXPR_NEG: top = -top; break;
         case FC_EXPR_POWI: top = powi(top, op.arg); break;
         case FC_EXPR_SIN: top = FC_PLANT_SIN(top); break;
@@ -117,8 +143,10 @@ fc_plant_real fc_expr_eval(const fc_expr *e, fc_plant_real t, const fc_plant_rea
         case FC_EXPR_SQRT: top = FC_PLANT_SQRT(top); break;
         case FC_EXPR_ABS: top = FC_PLANT_FABS(top); break;
         case FC_EXPR_ATAN: top = FC_PLANT_ATAN(top); break;
-        default: break; /* not reached: fc_expr_init refuses unknown opcodes */
+        default: return nan; /* fc_expr_init refuses unknown opcodes */
         }
     }
+#undef PUSH
+#undef POP_INTO
     return top; /* 0 for the empty program */
 }
