@@ -278,28 +278,35 @@ void fc_root_derivs(const fc_agent *a, int l, fc_real z, int order, fc_real dk[4
     root_smooth(a, l, w, eps, order, dk);
 }
 
-/* v * 0 is 0 exactly when v is finite: one test for a whole input vector */
+/* v * 0 is 0 exactly when v is finite: one test for a whole input vector; two
+ * entries per pass (the order of the sum cannot change 0 or NaN) */
+static inline fc_real zero_sum(fc_real z, const fc_real *v, int len)
+{
+    const fc_real *end = v + len;
+    if (len % 2 != 0)
+        z += *v++ * FC_R(0);
+    for (; v < end; v += 2)
+        z += v[0] * FC_R(0) + v[1] * FC_R(0);
+    return z;
+}
+
 static fc_status check_inputs(const fc_agent *a, const fc_real *x, const fc_real *x_nb, const fc_real *a_nb,
                               fc_real mu, const fc_real *yr)
 {
     const int n = a->cfg.order, B = a->cfg.n_slots;
-    fc_real z = FC_R(0);
-    for (int l = 0; l < n; l++)
-        z += x[l] * FC_R(0);
+    fc_real z = zero_sum(FC_R(0), x, n);
     if (z != FC_R(0))
         return FC_E_NONFINITE_INPUT;
     for (int b = 0; b < B; b++)
         if (!(a_nb[b] >= FC_R(0) && a_nb[b] <= FC_REAL_MAX))
             return FC_E_AGENT_WEIGHT;
-    for (int i = 0; i < B * n; i++)
-        z += x_nb[i] * FC_R(0);
+    z = zero_sum(z, x_nb, B * n);
     if (z != FC_R(0))
         return FC_E_NONFINITE_INPUT;
     if (!(mu >= FC_R(0) && mu <= FC_REAL_MAX))
         return FC_E_AGENT_MU;
     if (mu > FC_R(0))
-        for (int k = 0; k <= n; k++)
-            z += yr[k] * FC_R(0);
+        z = zero_sum(z, yr, n + 1);
     return z == FC_R(0) ? FC_OK : FC_E_NONFINITE_INPUT;
 }
 
@@ -359,9 +366,10 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
     fc_status st = check_inputs(a, x, x_nb, a_nb, mu, yr);
     if (st != FC_OK)
         return st;
+    if (a->kernel == FC_KERNEL_CLOSED) /* clears and checks its own: it knows n on each path */
+        return fc_kernel_closed(a, x, x_nb, a_nb, mu, yr, out);
     clear_unused(&a->cfg, out);
-    st = (a->kernel == FC_KERNEL_CLOSED) ? fc_kernel_closed(a, x, x_nb, a_nb, mu, yr, out)
-                                         : fc_kernel_jets(a, x, x_nb, a_nb, mu, yr, work, out);
+    st = fc_kernel_jets(a, x, x_nb, a_nb, mu, yr, work, out);
     if (st != FC_OK)
         return st;
     return rates_finite(&a->cfg, out) ? FC_OK : FC_E_NONFINITE_RESULT;

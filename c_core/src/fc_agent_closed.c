@@ -260,27 +260,46 @@ static fc_status basis_eval(const fc_agent *a, int s, const fc_real *x, basis *b
     return FC_OK;
 }
 
-/* theta_dot_s = gamma_s phi e_s */
-static void basis_rates(const fc_agent *a, int s, const basis *bs, fc_real e, fc_agent_output *out)
+/* theta_dot_s = gamma_s phi e_s = k w; returns k (0 without a basis). Every
+ * theta_dot_s is finite iff k is: w is in [0, 1], and 1 at the lowest exponent. */
+static fc_real basis_rates(const fc_agent *a, int s, const basis *bs, fc_real e, fc_agent_output *out)
 {
     if (!a->cfg.has_fls[s])
-        return;
+        return FC_R(0);
     const int M = a->cfg.fls[s].n_rules;
     const fc_real k = a->cfg.gamma[s] * e * bs->scale;
     fc_real *td = out->theta_dot[s];
     for (int r = 0; r < M; r++)
         td[r] = k * bs->w[r];
+    return k;
 }
 
-/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates */
-static void last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
-                       fc_real P, const basis *bs, fc_agent_output *out)
+/* The end of every path, with n a constant at each call (the loops unrolled):
+ * 0 past the order in the per-step arrays (fc_agent_eval leaves that to the
+ * kernel), then u, every lambda_dot and k of basis_rates finite: r * 0 is 0
+ * exactly when r is (the other rates are those of bases the closed form excludes) */
+static inline fc_status finish(fc_agent_output *out, int n, fc_real k)
+{
+    for (int l = n - 1; l < FC_MAX_ORDER; l++)
+        out->alpha[l] = out->phi[l] = out->known[l] = FC_R(0);
+    for (int l = n; l < FC_MAX_ORDER; l++)
+        out->e[l] = out->abar[l] = out->lambda_dot[l] = FC_R(0);
+    fc_real z = k * FC_R(0) + out->u * FC_R(0);
+    for (int l = 0; l < n; l++)
+        z += out->lambda_dot[l] * FC_R(0);
+    return z == FC_R(0) ? FC_OK : FC_E_NONFINITE_RESULT;
+}
+
+/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates; returns k
+ * of basis_rates */
+static fc_real last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
+                          fc_real P, const basis *bs, fc_agent_output *out)
 {
     const fc_agent_config *c = &a->cfg;
     const int s = c->order - 1;
     robust r;
     robust_value(a, s, fc_stage_gain(s, abar_sum), e, P, &r);
-    basis_rates(a, s, bs, e, out); /* while the tanh is in */
+    const fc_real k = basis_rates(a, s, bs, e, out); /* while the tanh is in */
     const coupling m = couple(c->power[s - 1], e_prev, e, 0);
     const fc_real ab = known - bs->F + r.W + m.v;
     out->phi[s - 1] = r.phi;
@@ -289,6 +308,7 @@ static void last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e
     out->abar[s] = ab;
     out->lambda_dot[s] = r.ld;
     fc_control_law(c, e, ab, out);
+    return k;
 }
 
 /* ------------------------------------------------------------ stage 1 */
@@ -420,9 +440,9 @@ static void alpha1_third(const fc_agent *a, alpha1 *r)
  * second and third partials after it; alpha_2'' along f2 and m comes before stage
  * 3's tanh (measured: after it, the ~40 values it keeps live across the call cost
  * more in spills than the overlap gains). */
-static void linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_real A, fc_real G,
-                    fc_real a2, fc_real e1, fc_real eps2, fc_real eps3, fc_real eps4, fc_real x4p,
-                    alpha1 *s1, const basis *bs, fc_agent_output *out)
+static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_real A, fc_real G,
+                         fc_real a2, fc_real e1, fc_real eps2, fc_real eps3, fc_real eps4, fc_real x4p,
+                         alpha1 *s1, const basis *bs, fc_agent_output *out)
 {
     const fc_real ge = s1->e, gl = s1->l, gt = s1->t;
     const fc_real ld1 = s1->ld, ld1e = s1->ld_e, x3 = x[2];
@@ -509,7 +529,7 @@ static void linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_re
     out->abar[2] = ab3;
     out->lambda_dot[2] = r3.ld;
     out->alpha[2] = dk[0];
-    last_stage(a, abar_sum, e4, e3, K4, P3, bs, out);
+    return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, bs, out));
 }
 #endif
 
@@ -547,24 +567,37 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     /* n = 4 with p_1 = p_2 = 1: a linear chain up to x_4, whose last stage needs
      * only eps4 = eps3' (no neighbour loop) */
     const int lin4 = n == 4 && p1 == 1 && p2 == 1;
-    if (lin4)
-        x4p = powi(x[3], c->power[2]);
-    for (int b = 0; b < B; b++) {
-        const fc_real ab = a_nb[b], *xb = x_nb + b * n;
-        abar_sum += ab;
-        a2_sum += ab * ab;
-        if (n == 2) {
-            eps2 += ab * (x2.f - powi(xb[1], p1));
-        } else if (lin4) {
+    /* one loop per case: no tests per neighbour */
+    if (lin4) {
+        const int p3 = c->power[2];
+        x4p = powi(x[3], p3);
+        for (int b = 0; b < B; b++) {
+            const fc_real ab = a_nb[b], *xb = x_nb + b * n;
+            abar_sum += ab;
+            a2_sum += ab * ab;
             eps2 += ab * (x[1] - xb[1]);
             eps3 += ab * (x[2] - xb[2]);
-            eps4 += ab * (x4p - powi(xb[3], c->power[2]));
-        } else if (n >= 3) {
-            const powd xb2 = pow_derivs(xb[1], p1);
-            const fc_real api = ab * xb2.d1;
-            eps2 += ab * (x2.f - xb2.f);
-            eps3 -= api * powi(xb[2], p2);
-            H += api * api;
+            eps4 += ab * (x4p - (p3 == 1 ? xb[3] : powi(xb[3], p3)));
+        }
+    } else if (n == 2) {
+        for (int b = 0; b < B; b++) {
+            const fc_real ab = a_nb[b];
+            abar_sum += ab;
+            a2_sum += ab * ab;
+            eps2 += ab * (x2.f - powi(x_nb[b * n + 1], p1));
+        }
+    } else {
+        for (int b = 0; b < B; b++) {
+            const fc_real ab = a_nb[b], *xb = x_nb + b * n;
+            abar_sum += ab;
+            a2_sum += ab * ab;
+            if (n >= 3) {
+                const powd xb2 = pow_derivs(xb[1], p1);
+                const fc_real api = ab * xb2.d1;
+                eps2 += ab * (x2.f - xb2.f);
+                eps3 -= api * powi(xb[2], p2);
+                H += api * api;
+            }
         }
     }
     const fc_real A = abar_sum + mu, Api = A * x2.d1;
@@ -589,8 +622,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     if (n == 1) {
         out->abar[0] = ab1 - bs.F;
         fc_control_law(c, e1, ab1 - bs.F, out);
-        basis_rates(a, 0, &bs, e1, out);
-        return FC_OK;
+        return finish(out, 1, basis_rates(a, 0, &bs, e1, out));
     }
     out->abar[0] = ab1;
     alpha1_grad(a, ab1, n - 1, &s1);
@@ -603,8 +635,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P1 = FC_R(1) + G * s1.e * s1.e;
     const fc_real K2 = s1.t + s1.e * eps2 + s1.l * s1.ld;
     if (n == 2) {
-        last_stage(a, abar_sum, e2, e1, K2, P1, &bs, out);
-        return FC_OK;
+        return finish(out, 2, last_stage(a, abar_sum, e2, e1, K2, P1, &bs, out));
     }
 
     /* ---- stage 2: Abar_2 = K_2 + W(e_2, P_1) + M(e_1, e_2) in z2 = (z1, x_2, eps2, lambda_2).
@@ -612,8 +643,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const int d2 = n >= 4 ? 2 : 1; /* the order alpha_2 is needed to (n - 2) */
 #if FC_MAX_ORDER >= 4
     if (lin4) {
-        linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, &s1, &bs, out);
-        return FC_OK;
+        return linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, &s1, &bs, out);
     }
 #endif
     robust r2;
@@ -653,8 +683,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P2 = FC_R(1) + dk[1] * dk[1] * PA;
     const fc_real K3 = dk[1] * KA;
     if (n == 3) {
-        last_stage(a, abar_sum, e3, e2, K3, P2, &bs, out);
-        return FC_OK;
+        return finish(out, 3, last_stage(a, abar_sum, e3, e2, K3, P2, &bs, out));
     }
 
 #if FC_MAX_ORDER >= 4
@@ -774,8 +803,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
                            a2_sum * (g3[Z_E2] * g3[Z_E2] + g3[Z_E3] * g3[Z_E3]);
         const fc_real K4 = g3[Z_T] + g3[Z_L1] * s1.ld + g3[Z_L2] * r2.ld + g3[Z_L3] * r3.ld + g3[Z_E] * eps2 +
                            g3[Z_X2] * x[2] + g3[Z_E2] * eps3 + g3[Z_X3] * x4p + g3[Z_E3] * eps4;
-        last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out);
-        return FC_OK;
+        return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out));
     }
     const int p3 = c->power[2];
     x4p = powi(x[3], p3);
@@ -794,8 +822,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
         P3 += rb2 * rb2 + rb3 * rb3;
         K4 += rb2 * xb3.f + rb3 * powi(xb[3], p3);
     }
-    last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out);
-    return FC_OK;
+    return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out));
 #else
     return FC_E_AGENT_ORDER; /* not reached: validate() caps n at FC_MAX_ORDER */
 #endif

@@ -16,7 +16,9 @@ fc_status fc_kernel_jets(const fc_agent *a, const fc_real *x, const fc_real *x_n
                          const fc_real *a_nb, fc_real mu, const fc_real *yr, fc_real *work,
                          fc_agent_output *out);
 
-/* The closed-form kernel: no basis before the last step (fc_agent_closed.c). */
+/* The closed-form kernel: no basis before the last step (fc_agent_closed.c).
+ * It also checks that u and the rates are finite (FC_E_NONFINITE_RESULT), which
+ * fc_agent_eval does after the jets kernel. */
 fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x_nb,
                            const fc_real *a_nb, fc_real mu, const fc_real *yr,
                            fc_agent_output *out);

@@ -1,6 +1,7 @@
 /* test_agent.c - the controller step in C: validation, lossless errors, a closed
  * loop of the paper's Example 1 (network step + plant) that converges. The
  * numerics against the independent reference are checked from Python. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,6 +13,11 @@
 #define R(x) ((fc_real)(x))
 #define P(x) ((fc_plant_real)(x))
 #define N_AG 3
+#ifdef FC_REAL_FLOAT
+#define BIG FLT_MAX
+#else
+#define BIG DBL_MAX
+#endif
 
 static fc_real work[1 << 20]; /* the jets kernel at n = 4 with 3 slots needs ~0.4 M */
 
@@ -120,6 +126,33 @@ static void test_errors_lose_nothing(void)
 {
     errors_lose_nothing(FC_KERNEL_JETS);
     errors_lose_nothing(FC_KERNEL_CLOSED);
+}
+
+/* A rate or u that overflows is refused by eval on both kernels: the basis' rates
+ * (the closed kernel checks only their common factor), lambda_dot of each stage. */
+static void test_nonfinite_rates_refused(void)
+{
+    const fc_real xnb[4] = {R(0.65), R(0.6), R(0.75), R(0.6)}, w[2] = {R(1), R(1)}, yr[3] = {R(2), R(0), R(0)};
+    for (int kernel = FC_KERNEL_JETS; kernel <= FC_KERNEL_CLOSED; kernel++)
+        for (int which = 0; which < 3; which++) {
+            fc_agent_config c;
+            fc_agent a;
+            fc_agent_output o;
+            example1_config(&c, 0);
+            c.kernel = kernel;
+            fc_real x[2] = {R(0.6), R(0.45)};
+            CHECK(fc_agent_init(&a, &c) == FC_OK);
+            CHECK(fc_agent_eval(&a, x, xnb, w, R(1), yr, work, sizeof work / sizeof work[0], &o) == FC_OK);
+            if (which == 0)
+                c.gamma[1] = BIG; /* theta_dot_2 = gamma_2 phi e_2 */
+            else
+                c.chi[which - 1] = BIG; /* lambda_dot_q = chi_q (...) */
+            x[which == 1 ? 0 : 1] = R(50);
+            CHECK(fc_agent_init(&a, &c) == FC_OK);
+            CHECKF(fc_agent_eval(&a, x, xnb, w, R(1), yr, work, sizeof work / sizeof work[0], &o) ==
+                       FC_E_NONFINITE_RESULT,
+                   "kernel %d, case %d", kernel, which);
+        }
 }
 
 /* The kernel request is validated: unknown values, and the closed form where it
@@ -255,6 +288,7 @@ int main(void)
 {
     RUN(test_init_rejects_each_bad_parameter);
     RUN(test_errors_lose_nothing);
+    RUN(test_nonfinite_rates_refused);
     RUN(test_kernel_choice);
     RUN(test_example1_closed_loop_converges);
 #if FC_MAX_ORDER >= 4
