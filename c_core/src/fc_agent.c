@@ -193,16 +193,8 @@ int fc_agent_closed_form_applies(const fc_agent_config *cfg)
     return 1;
 }
 
-/* ------------------------------------------------------------ scalar maps shared by both kernels */
-
-void fc_control_law(const fc_agent_config *c, fc_real en, fc_real abar_n, fc_agent_output *out)
-{
-    const fc_real v = c->m * en - abar_n;
-    const fc_real ev = en * v;
-    out->v = v;
-    out->u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
-    out->qu = out->u;
-}
+/* ------------------------------------------------------------ scalar maps shared by both kernels
+ * (fc_control_law is inline in fc_agent_kernel.h) */
 
 
 /* |w|^(1/p) for w > 0 */
@@ -278,15 +270,19 @@ void fc_root_derivs(const fc_agent *a, int l, fc_real z, int order, fc_real dk[4
     root_smooth(a, l, w, eps, order, dk);
 }
 
-/* v * 0 is 0 exactly when v is finite: one test for a whole input vector; two
+/* v * 0 is 0 exactly when v is finite: one test for a whole input vector; four
  * entries per pass (the order of the sum cannot change 0 or NaN) */
 static inline fc_real zero_sum(fc_real z, const fc_real *v, int len)
 {
     const fc_real *end = v + len;
     if (len % 2 != 0)
         z += *v++ * FC_R(0);
-    for (; v < end; v += 2)
+    if ((len / 2) % 2 != 0) {
         z += v[0] * FC_R(0) + v[1] * FC_R(0);
+        v += 2;
+    }
+    for (; v < end; v += 4)
+        z += (v[0] * FC_R(0) + v[1] * FC_R(0)) + (v[2] * FC_R(0) + v[3] * FC_R(0));
     return z;
 }
 

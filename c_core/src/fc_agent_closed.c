@@ -214,17 +214,33 @@ typedef struct {
 } basis;
 
 /* z_r = sum_k (x_k - c_rk)^2 / (2 sigma_rk^2) over the first NI inputs of every rule
- * (NI = s + 1 <= FC_MAX_ORDER <= 4, a constant at each call: the sum is unrolled);
- * returns the lowest */
+ * (NI = s + 1 <= FC_MAX_ORDER <= 4, a constant at each call); returns the lowest.
+ * NI = 4 as a loop, which gcc -O2 unrolls and vectorises in pairs; below, the sum
+ * written out (as a loop gcc left it rolled for NI = 3), from its first term:
+ * what 0 + term gives for a term >= 0. */
 static inline fc_real basis_exponents(const fc_fuzzy *f, const fc_real *x, int NI, fc_real *z)
 {
     fc_real lowest = FC_REAL_MAX;
     for (int r = 0; r < f->n_rules; r++) {
         const fc_real *cw = f->centre[r], *hw = f->half_inv_var[r];
-        fc_real zr = FC_R(0);
-        for (int k = 0; k < NI; k++) {
-            const fc_real d = x[k] - cw[k];
-            zr += d * d * hw[k];
+        fc_real zr;
+        if (NI >= 4) {
+            zr = FC_R(0);
+            for (int k = 0; k < NI; k++) {
+                const fc_real d = x[k] - cw[k];
+                zr += d * d * hw[k];
+            }
+        } else {
+            fc_real d = x[0] - cw[0];
+            zr = d * d * hw[0];
+            if (NI > 1) {
+                d = x[1] - cw[1];
+                zr += d * d * hw[1];
+            }
+            if (NI > 2) {
+                d = x[2] - cw[2];
+                zr += d * d * hw[2];
+            }
         }
         z[r] = zr;
         lowest = zr < lowest ? zr : lowest;
@@ -349,12 +365,10 @@ static fc_real stage_one(const fc_agent *a, fc_real e, const fc_real *ups, alpha
     return -c->c[0] * e + ups[0] - e * i1 * a->lambda[0] - c->eps_bar[0] * th;
 }
 
-/* alpha_1 = R(alphabar_1) and its gradient; the root's derivatives up to `order` */
-static void alpha1_grad(const fc_agent *a, fc_real ab1, int order, alpha1 *r)
+/* alpha_1 = R(alphabar_1) and its gradient from the root's derivatives dk */
+static inline void alpha1_from_root(const fc_agent *a, const fc_real dk[4], alpha1 *r)
 {
     const fc_agent_config *c = &a->cfg;
-    fc_real dk[4];
-    fc_root_derivs(a, 0, ab1, order, dk); /* first: the chain goes through it */
     const fc_real e = r->x, eta2 = r->eta2, i1 = r->i1, i3 = i1 * i1 * i1;
     const fc_real sech2 = FC_R(1) - r->th * r->th;
     r->gel = -eta2 * i3; /* -H' */
@@ -370,6 +384,14 @@ static void alpha1_grad(const fc_agent *a, fc_real ab1, int order, alpha1 *r)
     r->e = R1 * r->ge;
     r->l = R1 * r->gl;
     r->t = R1 * r->gt;
+}
+
+/* the same with the root's derivatives up to `order` */
+static void alpha1_grad(const fc_agent *a, fc_real ab1, int order, alpha1 *r)
+{
+    fc_real dk[4];
+    fc_root_derivs(a, 0, ab1, order, dk); /* first: the chain goes through it */
+    alpha1_from_root(a, dk, r);
 }
 
 /* alpha_ij = R'' g_i g_j + R' g_ij; g_ee = P'' - lambda H'', g_el = -H', g_tt = ups[2] */
@@ -442,8 +464,16 @@ static void alpha1_third(const fc_agent *a, alpha1 *r)
  * more in spills than the overlap gains). */
 static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_real A, fc_real G,
                          fc_real a2, fc_real e1, fc_real eps2, fc_real eps3, fc_real eps4, fc_real x4p,
-                         alpha1 *s1, const basis *bs, fc_agent_output *out)
+                         fc_real ab1, alpha1 *s1, basis *bs, fc_agent_output *out)
 {
+    /* alpha_1 = alphabar_1 (p_1 = 1): fc_root_derivs' values for power 1, without
+     * the call and the spills around it; then the basis, as on the general path */
+    const fc_real dk1[4] = {ab1, FC_R(1), FC_R(0), FC_R(0)};
+    alpha1_from_root(a, dk1, s1);
+    const fc_status st = basis_eval(a, 3, x, bs);
+    if (st != FC_OK)
+        return st;
+    out->alpha[0] = s1->a;
     const fc_real ge = s1->e, gl = s1->l, gt = s1->t;
     const fc_real ld1 = s1->ld, ld1e = s1->ld_e, x3 = x[2];
     /* ---- stage 2: W(e_2, P_1) first */
@@ -456,6 +486,7 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     const fc_real K2 = gt + ge * eps2 + gl * ld1;
     const fc_real ab2 = K2 + r2.W - e1, e3 = x3 - ab2;
     robust_d1(a, 1, &r2);
+    robust_d2(a, &r2); /* here: fewer values live across its call */
     const fc_real We = r2.W_e, WP = r2.W_P, GG = FC_R(2) * G * ge;
     const fc_real uPe = GG * gee, uPl = GG * gel; /* uP */
     /* g2 = grad alpha_2 in (e_1, lambda_1, t, x_2, eps2, lambda_2): We, ge, -L at the last three */
@@ -472,7 +503,6 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     out->lambda_dot[1] = ld2;
     out->alpha[1] = ab2;
     /* ---- Abar_2'' (yE, yP, lr and the (z1, z1) block h) along f2 and m */
-    robust_d2(a, &r2);
     const fc_real Wee = r2.W_ee, WeP = r2.W_eP, WPP = r2.W_PP;
     const fc_real yEe = WeP * uPe - Wee * ge, yEl = WeP * uPl - Wee * gl, yEt = -Wee * gt;
     const fc_real yPe = WPP * uPe - WeP * ge, yPl = WPP * uPl - WeP * gl;
@@ -625,6 +655,10 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
         return finish(out, 1, basis_rates(a, 0, &bs, e1, out));
     }
     out->abar[0] = ab1;
+#if FC_MAX_ORDER >= 4
+    if (lin4)
+        return linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, ab1, &s1, &bs, out);
+#endif
     alpha1_grad(a, ab1, n - 1, &s1);
     const fc_status st = basis_eval(a, n - 1, x, &bs);
     if (st != FC_OK)
@@ -641,11 +675,6 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     /* ---- stage 2: Abar_2 = K_2 + W(e_2, P_1) + M(e_1, e_2) in z2 = (z1, x_2, eps2, lambda_2).
      * Gradients in (z1, x_2): ue of e_2, uP of P_1, Kv of K_2 (its eps2 partial is alpha_1e). */
     const int d2 = n >= 4 ? 2 : 1; /* the order alpha_2 is needed to (n - 2) */
-#if FC_MAX_ORDER >= 4
-    if (lin4) {
-        return linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, &s1, &bs, out);
-    }
-#endif
     robust r2;
     robust_value(a, 1, fc_stage_gain(1, abar_sum), e2, P1, &r2);
     alpha1_hess(a, &s1); /* while the tanh is in */

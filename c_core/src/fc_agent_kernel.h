@@ -7,6 +7,7 @@
 #define PYFC_FC_AGENT_KERNEL_H
 
 #include "pyfc/fc_agent.h"
+#include "fc_math.h"
 
 /* Derives the jet variables, n_vars, jet_stride and n_jets of the jets kernel. */
 void fc_jets_layout(fc_agent *a, const fc_agent_config *cfg);
@@ -34,7 +35,15 @@ static inline fc_real fc_stage_gain(int s, fc_real abar_sum)
     return (fc_real)s * abar_sum + (fc_real)(s + 1);
 }
 
-/* v and u (spec (50)) from e_n and Abar_n; qu = u until the quantizer runs. */
-void fc_control_law(const fc_agent_config *c, fc_real en, fc_real abar_n, fc_agent_output *out);
+/* v and u (spec (50)) from e_n and Abar_n; qu = u until the quantizer runs.
+ * Inline: a call at the end of the last stage spills what lives across it. */
+static inline void fc_control_law(const fc_agent_config *c, fc_real en, fc_real abar_n, fc_agent_output *out)
+{
+    const fc_real v = c->m * en - abar_n;
+    const fc_real ev = en * v;
+    out->v = v;
+    out->u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
+    out->qu = out->u;
+}
 
 #endif /* PYFC_FC_AGENT_KERNEL_H */
