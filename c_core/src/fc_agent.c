@@ -193,16 +193,8 @@ int fc_agent_closed_form_applies(const fc_agent_config *cfg)
     return 1;
 }
 
-/* ------------------------------------------------------------ scalar maps shared by both kernels */
-
-void fc_control_law(const fc_agent_config *c, fc_real en, fc_real abar_n, fc_agent_output *out)
-{
-    const fc_real v = c->m * en - abar_n;
-    const fc_real ev = en * v;
-    out->v = v;
-    out->u = -en * v * v / ((FC_R(1) - c->delta) * FC_SQRT(ev * ev + c->p * c->p));
-    out->qu = out->u;
-}
+/* ------------------------------------------------------------ scalar maps shared by both kernels
+ * (fc_control_law is inline in fc_agent_kernel.h) */
 
 
 /* |w|^(1/p) for w > 0 */
@@ -278,28 +270,39 @@ void fc_root_derivs(const fc_agent *a, int l, fc_real z, int order, fc_real dk[4
     root_smooth(a, l, w, eps, order, dk);
 }
 
-/* v * 0 is 0 exactly when v is finite: one test for a whole input vector */
+/* v * 0 is 0 exactly when v is finite: one test for a whole input vector; four
+ * entries per pass (the order of the sum cannot change 0 or NaN) */
+static inline fc_real zero_sum(fc_real z, const fc_real *v, int len)
+{
+    const fc_real *end = v + len;
+    if (len % 2 != 0)
+        z += *v++ * FC_R(0);
+    if ((len / 2) % 2 != 0) {
+        z += v[0] * FC_R(0) + v[1] * FC_R(0);
+        v += 2;
+    }
+    for (; v < end; v += 4)
+        z += (v[0] * FC_R(0) + v[1] * FC_R(0)) + (v[2] * FC_R(0) + v[3] * FC_R(0));
+    return z;
+}
+
 static fc_status check_inputs(const fc_agent *a, const fc_real *x, const fc_real *x_nb, const fc_real *a_nb,
                               fc_real mu, const fc_real *yr)
 {
     const int n = a->cfg.order, B = a->cfg.n_slots;
-    fc_real z = FC_R(0);
-    for (int l = 0; l < n; l++)
-        z += x[l] * FC_R(0);
+    fc_real z = zero_sum(FC_R(0), x, n);
     if (z != FC_R(0))
         return FC_E_NONFINITE_INPUT;
     for (int b = 0; b < B; b++)
         if (!(a_nb[b] >= FC_R(0) && a_nb[b] <= FC_REAL_MAX))
             return FC_E_AGENT_WEIGHT;
-    for (int i = 0; i < B * n; i++)
-        z += x_nb[i] * FC_R(0);
+    z = zero_sum(z, x_nb, B * n);
     if (z != FC_R(0))
         return FC_E_NONFINITE_INPUT;
     if (!(mu >= FC_R(0) && mu <= FC_REAL_MAX))
         return FC_E_AGENT_MU;
     if (mu > FC_R(0))
-        for (int k = 0; k <= n; k++)
-            z += yr[k] * FC_R(0);
+        z = zero_sum(z, yr, n + 1);
     return z == FC_R(0) ? FC_OK : FC_E_NONFINITE_INPUT;
 }
 
@@ -359,9 +362,10 @@ fc_status fc_agent_eval(const fc_agent *a, const fc_real *x, const fc_real *x_nb
     fc_status st = check_inputs(a, x, x_nb, a_nb, mu, yr);
     if (st != FC_OK)
         return st;
+    if (a->kernel == FC_KERNEL_CLOSED) /* clears and checks its own: it knows n on each path */
+        return fc_kernel_closed(a, x, x_nb, a_nb, mu, yr, out);
     clear_unused(&a->cfg, out);
-    st = (a->kernel == FC_KERNEL_CLOSED) ? fc_kernel_closed(a, x, x_nb, a_nb, mu, yr, out)
-                                         : fc_kernel_jets(a, x, x_nb, a_nb, mu, yr, work, out);
+    st = fc_kernel_jets(a, x, x_nb, a_nb, mu, yr, work, out);
     if (st != FC_OK)
         return st;
     return rates_finite(&a->cfg, out) ? FC_OK : FC_E_NONFINITE_RESULT;
