@@ -229,6 +229,8 @@ static void root_smooth(const fc_agent *a, int l, fc_real w, fc_real eps, int or
 void fc_root_derivs(const fc_agent *a, int l, fc_real z, int order, fc_real dk[4])
 {
     const int p = a->cfg.power[l];
+    /* cppcheck-suppress ctuArrayIndex ; false positive: every caller passes fc_real dk[4], cppcheck 2.10's
+     * whole-program pass takes the size of another array of the callers' files */
     dk[2] = dk[3] = FC_R(0);
     if (p == 1) {
         dk[0] = z;

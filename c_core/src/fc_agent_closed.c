@@ -726,6 +726,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
      * u = (e_1, e_2, P_1); its eps2 row alpha_1e', its lambda_2 row -(L_e ue + L_P uP). */
     alpha1_third(a, &s1);
     const fc_real m[6] = {G * g2[Z_E], FC_R(0), FC_R(0), D, Api * D + H * g2[Z_E2], FC_R(0)};
+    /* cppcheck-suppress unassignedVariable ; written through ws[] below, which cppcheck 2.10 does not follow */
     fc_real hf[6], hm[6];
     {
         const fc_real Uee = r2.W_ee + m2.d22;
@@ -782,7 +783,9 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
      * P_2' = 2 alpha_2'' m + (the x_2 and H_2 terms) and e_3' = e_x3 - alpha_2' */
     fc_real dK3[NZ], dP2[NZ];
     for (int j = 0; j < 6; j++) {
+        /* cppcheck-suppress uninitvar ; hf and hm are filled through ws[] in the block above */
         dK3[j] = hf[j];
+        /* cppcheck-suppress uninitvar ; as hf */
         dP2[j] = FC_R(2) * hm[j];
     }
     dK3[Z_E] += g2[Z_L1] * s1.ld_e;
