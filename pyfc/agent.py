@@ -253,8 +253,12 @@ class Agent:
         load_into(self._x, x, "x")
         load_into(self._xnb, np.zeros((0, n)) if x_nb is None else x_nb, "x_nb")
         load_into(self._anb, np.zeros(0) if a_nb is None else a_nb, "a_nb")
+        mu = float(mu)  # its range: the C core's check
         if yr is None:
-            self._yr.fill(0.0)
+            if mu > 0:  # a pinned agent tracks y_r: y_r = 0 in its place would be a silent guess
+                raise ValueError(f"yr is required for a pinned agent (mu = {mu:g} > 0): "
+                                 f"[y_r, y_r', ..., y_r^({n})], {n + 1} values")
+            self._yr.fill(0.0)  # unused: with mu = 0 the reference does not enter the design
         else:
             load_into(self._yr, yr, "yr")
         return float(mu)
@@ -284,6 +288,9 @@ class Agent:
         return self._result()
 
     def step(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None, dt: float = 0.01) -> dict:
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) \
+                or not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
         mu = self._inputs(x, x_nb, a_nb, mu, yr)
         xc, xnc, anc, yrc = self._in_c
         st = self._be.lib.fc_agent_step(self._a, xc, xnc, anc, mu, yrc, float(dt), self._work_c, self._work.size,

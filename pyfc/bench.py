@@ -447,7 +447,8 @@ def main(args) -> int:
     r = measure(quick=bool(getattr(args, "quick", False)))
     if getattr(args, "json", False):
         r = {k: v for k, v in r.items() if not k.startswith("_")}
-        print(json.dumps(r))
+        from .cli import _dumps  # no NaN / Infinity tokens
+        print(_dumps(r))
     else:
         print(_text(r))
     return 0

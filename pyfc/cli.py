@@ -26,6 +26,28 @@ def _positive(text: str) -> float:
     return v
 
 
+def _nonnegative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (0 <= v < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
+    return v
+
+
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer in {lo}..{hi}, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be an integer in {lo}..{hi}, got {text}")
+        return v
+    return parse
+
+
 def _record_every(text: str) -> int:
     try:
         v = int(text)
@@ -39,11 +61,16 @@ def _record_every(text: str) -> int:
 def _agent_time(text: str, n: int, what: str) -> tuple:
     parts = text.split(":")
     if len(parts) != n:
-        raise argparse.ArgumentTypeError(f"{what}: expected {n} fields separated by ':', got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {n} fields separated by ':', got {text!r}")
     try:
-        return (int(parts[0]),) + tuple(float(p) for p in parts[1:])
+        out = (int(parts[0]),) + tuple(float(p) for p in parts[1:])
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{what}: agent must be an integer and times numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"agent must be an integer and times numbers, got {text!r}") from None
+    if not all(0 <= t < float("inf") for t in out[1:]):
+        raise argparse.ArgumentTypeError(f"times must be finite seconds >= 0, got {text!r}")
+    if n == 3 and not out[1] < out[2]:
+        raise argparse.ArgumentTypeError(f"the window AGENT:FROM:TO needs FROM < TO, got {text!r}")
+    return out
 
 
 def _probability(text: str) -> float:
@@ -54,6 +81,94 @@ def _probability(text: str) -> float:
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {text}")
     return v
+
+
+def _fault_text(entry) -> str:
+    return ":".join([str(entry[0])] + [f"{t:g}" for t in entry[1:]])
+
+
+def _check_args(sc, args, record_every: int = 1) -> int:
+    """Every flag checked against the scenario before anything runs or is written: the run's ticks."""
+    from .record import RunTooLarge, check_memory
+    from .sim import rules_of
+
+    N, n = sc.n_agents, sc.order
+    dt = args.dt or sc.dt
+    duration = args.duration or sc.duration
+    if args.dt is not None:
+        scenario_mod.check_period(sc, args.dt, "--dt")
+    steps = scenario_mod.ticks(duration, dt, "--duration" if args.duration else "--dt")
+    end = steps * dt
+    for flag, entries in (("--silent", getattr(args, "silent", [])), ("--restart", getattr(args, "restart", []))):
+        for e in entries:
+            if not 1 <= e[0] <= N:
+                raise ValueError(f"{flag}: agent must be in 1..{N}, the scenario's agents (got {e[0]} in "
+                                 f"{_fault_text(e)})")
+            if not e[1] < end:
+                raise ValueError(f"{flag}: {'the window must start' if flag == '--silent' else 'AT must lie'} "
+                                 f"before the run ends at t = {end:g} s (got {_fault_text(e)})")
+    if hasattr(args, "state_lsb"):
+        _check_lsb(sc, args)
+    rules = rules_of(sc.configs, n)
+    try:
+        check_memory(steps, N, n, record_every, int(rules.max(initial=0)),
+                     int(np.count_nonzero(rules.max(axis=0) > 0)))
+    except RunTooLarge as exc:  # named by what set the horizon: a flag, or the file's keys
+        given = [f"{f} {v:g}" for f, v in (("--duration", args.duration), ("--dt", args.dt)) if v is not None]
+        where = ", ".join(given) if given else f"{sc.source}: simulation.duration / simulation.dt"
+        raise RunTooLarge(f"{where}: {exc}") from None
+    if args.plot:
+        _check_plot_dir(args.plot)
+    return steps
+
+
+def _check_lsb(sc, args) -> None:
+    """--state-lsb / --reference-lsb: a fixed-point encoding whose full scale reaches the scenario's values
+    and whose lsb resolves them (float32 has no lsb)."""
+    from .can.encoding import BITS
+
+    ref = sc.reference
+    ref_scale = max(1.0, abs(ref.offset) + abs(ref.amplitude))
+    state_scale = max(ref_scale, float(np.max(np.abs(sc.x0))))
+    for flag, lsb, enc_flag, enc, scale, what in (
+            ("--state-lsb", args.state_lsb, "--state-encoding", args.state_encoding or sc.can.state.encoding,
+             state_scale, "the largest |x(0)| or |y_r|"),
+            ("--reference-lsb", args.reference_lsb, "--reference-encoding",
+             args.reference_encoding or sc.can.reference.encoding, ref_scale, "|y_r|'s")):
+        if lsb is None:
+            continue
+        if enc not in BITS:
+            raise ValueError(f"{flag}: a {enc} group has no lsb (IEEE-754 binary32); with {enc_flag} int16 or "
+                             f"int24 it applies (got {lsb:g})")
+        top = 2 ** (BITS[enc] - 1) - 1
+        lo, hi = scale / top, scale
+        if not lo <= lsb <= hi:
+            raise ValueError(f"{flag}: with {enc} and {what} scale {scale:g} the lsb must lie in [{lo:.3g}, {hi:g}]: "
+                             f"a finer one cannot reach the values (sent as not available), a coarser one rounds "
+                             f"them away (got {lsb:g})")
+    given = [f for f, v in (("--state-encoding", args.state_encoding), ("--state-lsb", args.state_lsb),
+                            ("--reference-encoding", args.reference_encoding), ("--reference-lsb", args.reference_lsb))
+             if v is not None]
+    if given:  # the C codec's own rules
+        from .can.encoding import check
+        try:
+            check(_link(args).encoding(sc), sc.order)
+        except ValueError as exc:
+            raise ValueError(f"{', '.join(given)}: {exc}") from None
+
+
+def _check_plot_dir(path: str) -> None:
+    """--plot DIR: a folder that is or can be made, before the run (the figures come after it)."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ValueError(f"--plot: {path!r} exists and is not a folder (figures are written into a folder)")
+    parent = os.path.abspath(path)
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"--plot: cannot make the folder {path!r}: {parent!r} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"--plot: cannot write into {parent!r}: no permission")
+    import pyfc.plot  # noqa: F401 - an ImportError (no matplotlib) now, not after the run
 
 
 def _faults(args):
@@ -163,22 +278,32 @@ def _dumps(obj) -> str:
 class _OutFile:
     """--out, checked before the run: a missing folder or no permission fails at once.
     Opened for appending, so an existing file is not touched until the run has a record;
-    a file this check created is removed again if the run does not get that far."""
+    a file this check created is removed again if the run does not get that far.
+    A name without .npz gets it (numpy's rule for savez), and the note says so."""
 
     def __init__(self, path: str | None):
-        self.path, self.created = path, False
+        self.path, self.created, self.given = path, False, path
         if path is None:
             return
-        if not path.endswith(".npz"):  # numpy's rule for savez
+        if os.path.isdir(path):
+            raise ValueError(f"--out: {path!r} is a folder; give a file name, FILE.npz")
+        if not path.endswith(".npz"):
             self.path = path = path + ".npz"
         self.created = not os.path.exists(path)
-        with open(path, "ab"):
-            pass
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as exc:
+            folder = os.path.dirname(os.path.abspath(path))
+            raise ValueError(f"--out: cannot write {path!r}: {exc.strerror or exc} (the folder {folder!r} must "
+                             f"exist and be writable)") from None
 
     def save(self, result: Result) -> None:
         if self.path is not None:
             _save(result, self.path)
             self.created = False
+            if self.path != self.given:
+                print(f"pyfc: wrote {self.path} (--out {self.given}: the .npz suffix added)", file=sys.stderr)
 
     def discard(self) -> None:
         if self.path is not None and self.created:
@@ -194,7 +319,7 @@ def _save(result: Result, path: str) -> None:
 
 
 def _run_one(sc, args, quantizer=None) -> Result:  # the direct path
-    steps = int(round((args.duration or sc.duration) / (args.dt or sc.dt)))
+    steps = scenario_mod.ticks(args.duration or sc.duration, args.dt or sc.dt)
     bar = Progress(steps)
     try:
         return simulate(sc, quantizer=quantizer, duration=args.duration, dt=args.dt, progress=bar,
@@ -211,14 +336,12 @@ def cmd_run(args) -> int:
         sc = sc.with_quantizer(args.quantizer)
     dt = args.dt or sc.dt
     stats = None
+    steps = _check_args(sc, args, args.record_every)
     out = _OutFile(args.out)
     try:
         if args.bus in ("virtual", "codec"):
             from .can.cloop import run_codec
             from .can.inprocess import run_virtual
-            steps = int(round((args.duration or sc.duration) / dt))
-            if steps < 1:
-                raise ValueError(f"duration must be at least one control period dt ({dt} s)")
             bar = Progress(steps)
             try:
                 run = run_virtual if args.bus == "virtual" else run_codec
@@ -260,16 +383,20 @@ def _report(sc, result: Result, stats: dict | None, args, dt: float, out: _OutFi
 
 def cmd_compare(args) -> int:
     sc = scenario_mod.load(args.scenario)
+    _check_args(sc, args, args.record_every)
     rows, results = {}, {}
     for q in QUANTIZERS:
         results[q] = _run_one(sc, args, q)
         rows[q] = {"real": args.real, **results[q].metrics()}
+        if results[q].failure:
+            rows[q]["failure"] = results[q].failure
+    code = 0 if all(r["bounded"] for r in rows.values()) else 3
     if args.plot:
         from .plot import plot_compare
         plot_compare(results, args.plot)
     if args.json:
         print(_dumps({"scenario": sc.name, "real": args.real, "runs": rows, "paper": sc.paper}))
-        return 0
+        return code
     N = sc.n_agents
     print(f"scenario {sc.name} ({args.real}): jump counts of the transmitted control (|s_k - s_(k-1)| > 1e-6)")
     print(f"{'method':<11} {'agent':>5} {'pyfc':>8} {'paper':>8} {'tail max |y-yr|':>16} {'bounded':>8}")
@@ -283,14 +410,16 @@ def cmd_compare(args) -> int:
         ptot = f"{sum(paper):d}" if paper else "-"
         print(f"{'':<11} {'total':>5} {m['total_jumps']:>8d} {ptot:>8}")
         print(f"{'':<11} {_steady_line(m)}")
-    return 0 if all(r["bounded"] for r in rows.values()) else 3
+        if m.get("failure"):
+            print(f"{'':<11} stopped early: {m['failure']}")
+    return code
 
 
 def cmd_sil(args) -> int:
     from .can.sil import run_sil
 
     sc = scenario_mod.load(args.scenario)
-    steps = int(round((args.duration or sc.duration) / (args.dt or sc.dt)))
+    steps = _check_args(sc, args)
     out = _OutFile(args.out)
     try:
         bar = Progress(steps)
@@ -353,15 +482,15 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--reference-lsb", type=_positive, help="value of one count of y_r^(k) (fixed point)")
         g.add_argument("--timeout", type=_positive, default=0.1, help="s before a silent neighbour is lost")
         g.add_argument("--loss", type=_probability, default=0.0, help="probability that a frame is dropped")
-        g.add_argument("--delay", type=int, default=0, help="ticks every frame is late")
+        g.add_argument("--delay", type=_int_in(0, 100), default=0, help="ticks every frame is late")
         g.add_argument("--duplicate", type=_probability, default=0.0, help="probability that a frame is doubled")
         g.add_argument("--corrupt", type=_probability, default=0.0, help="probability of one flipped payload bit")
         g.add_argument("--silent", action="append", default=[], metavar="AGENT:FROM:TO",
                        type=lambda t: _agent_time(t, 3, "--silent"), help="an agent sends nothing in [FROM, TO) s")
         g.add_argument("--restart", action="append", default=[], metavar="AGENT:AT",
                        type=lambda t: _agent_time(t, 2, "--restart"), help="an agent's controller restarts at AT s")
-        g.add_argument("--seed", type=int, default=0, help="seed of the fault draws")
-        g.add_argument("--event-threshold", type=float, default=0.0,
+        g.add_argument("--seed", type=_int_in(0, 2**64 - 1), default=0, help="seed of the fault draws")
+        g.add_argument("--event-threshold", type=_nonnegative, default=0.0,
                        help="send a state only when it moved more than this since the last sent one (0: every tick)")
         g.add_argument("--event-max-interval", type=_positive, default=0.5, help="s: send at least this often")
 
@@ -410,6 +539,13 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except KeyboardInterrupt:  # Ctrl-C: one line and the shell's code for SIGINT, no traceback
+        print("pyfc: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:  # the estimate (pyfc.record.check_memory) let it through, the machine did not
+        print("pyfc: error: out of memory: keep fewer samples (--record-every K) or shorten the run "
+              "(--duration)", file=sys.stderr)
+        return 2
     except scenario_mod.ScenarioError as exc:
         print(f"pyfc: error: {exc}", file=sys.stderr)
         return 2

@@ -39,6 +39,7 @@ _NODE_TEXT = {ast.Compare: "comparison", ast.IfExp: "conditional expression", as
 MAX_OPS = lib.FC_EXPR_MAX_OPS
 MAX_CONSTS = lib.FC_EXPR_MAX_CONSTS
 MAX_EXPONENT = lib.FC_EXPR_MAX_EXPONENT
+MAX_TEXT = 64 * MAX_OPS  # characters: room for every operation with a long constant
 
 
 class ExpressionError(ValueError):
@@ -188,12 +189,16 @@ def compile_expression(text: str, n: int) -> Program:
     """Compiles one expression in t and x1..x{n}; raises ExpressionError quoting it."""
     if not isinstance(text, str):
         raise ExpressionError(f"must be a string expression, got {text!r}")
+    text = text.strip()
+    if len(text) > MAX_TEXT:  # parsing costs what the text is long: bounded before parsing
+        raise ExpressionError(f"invalid expression {text[:40]!r}...: {len(text)} characters long, at most {MAX_TEXT}")
     try:
-        text = text.strip()
         tree = ast.parse(text, mode="eval")
     except SyntaxError as exc:
         raise ExpressionError(f"invalid expression {text!r}: {exc.msg}") from None
-    except (RecursionError, MemoryError, ValueError):
+    except ValueError as exc:  # an integer literal beyond Python's digit limit, a NUL byte
+        raise ExpressionError(f"invalid expression {text[:40]!r}: {exc}") from None
+    except (RecursionError, MemoryError):
         raise ExpressionError(f"invalid expression {text[:40]!r}...: too deeply nested") from None
     allowed = {"t", *FUNCTIONS, *CONSTANTS, *(f"x{i + 1}" for i in range(n))}
     unknown = _names(tree) - allowed

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._arrays import as_real
+
 
 class Graph:
     """Undirected weighted graph with pinning gains.
@@ -12,11 +14,8 @@ class Graph:
     """
 
     def __init__(self, adjacency, pinning):
-        try:
-            A = np.array(adjacency, dtype=np.float64)
-            mu = np.array(pinning, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError("adjacency and pinning must be arrays of real numbers") from None
+        A = as_real(adjacency, "adjacency").astype(np.float64)
+        mu = as_real(pinning, "pinning").astype(np.float64)
         if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] < 1:
             raise ValueError(f"adjacency must be a square (N, N) matrix, got shape {A.shape}")
         N = A.shape[0]

@@ -140,7 +140,8 @@ def main(args) -> int:
             status = "ok" if not r["problems"] else "FAIL: " + "; ".join(r["problems"])
             print(f"{cell.name:<28} {r['wall_s']:7.1f} s  {status}", file=sys.stderr, flush=True)
     if args.json:
-        print(json.dumps({"duration": args.duration, "cells": results}))
+        from .cli import _dumps  # no NaN / Infinity tokens
+        print(_dumps({"duration": args.duration, "cells": results}))
     else:
         print(markdown(results))
     return 0 if all(not r["problems"] for r in results) else 3

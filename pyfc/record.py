@@ -28,6 +28,7 @@ import copy
 import dataclasses
 import math
 import numbers
+import os
 from typing import Callable
 
 import numpy as np
@@ -45,6 +46,57 @@ def check_record_every(record_every) -> int:
     if record_every < 1:
         raise ValueError(f"record_every must be an integer >= 1, got {record_every}")
     return int(record_every)
+
+
+class RunTooLarge(ValueError):
+    """A run whose record cannot fit in this machine's memory (refused before anything is allocated)."""
+
+
+def available_memory() -> int:
+    """Bytes the run may use: MemAvailable (Linux), else the physical memory."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62  # unknown: let numpy decide
+
+
+def _bytes(v: float) -> str:
+    for unit, size in (("TiB", 2.0**40), ("GiB", 2.0**30), ("MiB", 2.0**20), ("KiB", 2.0**10)):
+        if v >= size:
+            return f"{v / size:.3g} {unit}"
+    return f"{v:.0f} B"
+
+
+def record_bytes(steps: int, N: int, n: int, K: int = 1, rules: int = 0, basis_steps: int = 0) -> int:
+    """What a Recorder of this run allocates and touches, in bytes (8 per value): per kept row the
+    state, lambda, theta where a step has a basis, y_r and the controls; per block of K ticks its
+    early-stop metrics."""
+    rows = steps // K + 2
+    th = N * rules * (basis_steps if K > 1 else n) if basis_steps else 0
+    per_row = N * n * 2 + th + 1 + 2 * N
+    return 8 * (rows * per_row + (2 * N * (steps // K + 1) if K > 1 else 0)) + 8 * STAGE_TICKS * (per_row + N)
+
+
+def check_memory(steps: int, N: int, n: int, K: int = 1, rules: int = 0, basis_steps: int = 0,
+                 available: int | None = None) -> None:
+    """RunTooLarge, with the figure and the fix, if the record of this run cannot fit."""
+    need = record_bytes(steps, N, n, K, rules, basis_steps)
+    have = available_memory() if available is None else available
+    if need <= have:
+        return
+    per_row = record_bytes(steps, N, n, K, rules, basis_steps) / max(steps // K + 2, 1)
+    k_fit = max(K + 1, math.ceil(steps / max(have / (per_row * 1.25) - 2, 1.0)))
+    k_text = f"--record-every {k_fit} or more fits" if k_fit < steps else "no --record-every fits"
+    raise RunTooLarge(f"the record of {steps:.4g} ticks ({N} agents, every {'' if K == 1 else f'{K}-th '}sample "
+                      f"kept) needs about {_bytes(need)}, more than the {_bytes(have)} available: keep fewer "
+                      f"samples ({k_text}; record_every in the API) or shorten the run (--duration, a larger --dt)")
 
 
 def reference_at_ticks(reference, dt: float) -> Callable[[np.ndarray], np.ndarray]:
@@ -176,6 +228,10 @@ class Recorder:
         if self.rules.shape != (N, n):
             raise ValueError(f"rules must have shape {(N, n)}, got {self.rules.shape}")
         M = max(int(self.rules.max(initial=0)), 1)
+        if lam0 is not None and self.rules.max(initial=0) > 0:
+            check_memory(steps, N, n, K, M, int(np.count_nonzero(self.rules.max(axis=0) > 0)))
+        else:
+            check_memory(steps, N, n, K)
         self.scenario, self.quantizer, self.dt, self.steps = scenario, quantizer, float(dt), steps
         self.N, self.n, self.M, self.dtype = N, n, M, dtype
         self.estimates = lam0 is not None

@@ -6,6 +6,7 @@ per agent (a list of N lists). Every error names the offending key.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import pathlib
 import tomllib
@@ -13,6 +14,7 @@ from importlib import resources
 
 import numpy as np
 
+from ._arrays import as_real
 from .agent import KERNELS, AgentConfig, QuantizerSpec
 from .expr import ExpressionError, compile_expression
 from .fuzzy import FuzzyBasis
@@ -82,16 +84,31 @@ def shipped() -> list[str]:
 
 def load(name_or_path: str) -> Scenario:
     """A shipped scenario by name (``example1``) or a TOML file by path."""
+    if not isinstance(name_or_path, (str, pathlib.PurePath)):
+        raise ScenarioError(f"a scenario is a shipped name or a path to a TOML file, got {name_or_path!r}")
     path = pathlib.Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
+        if path.is_dir():
+            raise ScenarioError(f"{name_or_path}: is a directory, not a scenario file (a TOML file or a shipped "
+                                f"name: {', '.join(shipped())})")
         if not path.is_file():
-            raise ScenarioError(f"scenario file {name_or_path!r} not found")
-        text, source = path.read_text(), str(path)
+            raise ScenarioError(f"scenario file {str(name_or_path)!r} not found")
+        source = str(path)
+        try:
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise ScenarioError(f"{source}: cannot read: {exc.strerror or exc}") from None
     else:
         res = resources.files("pyfc.scenarios") / f"{name_or_path}.toml"
         if not res.is_file():
             raise ScenarioError(f"no scenario named {name_or_path!r}; shipped: {', '.join(shipped())}")
-        text, source = res.read_text(), f"pyfc/scenarios/{name_or_path}.toml"
+        raw, source = res.read_bytes(), f"pyfc/scenarios/{name_or_path}.toml"
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ScenarioError(f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line}); "
+                            f"a scenario is a UTF-8 TOML file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -141,19 +158,26 @@ class _Table:
             return None
         return _Table(self.data[k], self.key(k), self.source)
 
-    def done(self):
-        extra = sorted(set(self.data) - self.used)
+    def done(self, allowed=None):
+        """Every key was read (or is in `allowed`); else the first unknown one, with the near miss."""
+        known = self.used | set(allowed or ())
+        extra = sorted(set(self.data) - known)
         if extra:
-            self.fail(extra[0], "unknown key")
+            k = extra[0]
+            what = "unknown table" if isinstance(self.data[k], dict) else "unknown key"
+            near = difflib.get_close_matches(k, sorted(known), n=1, cutoff=0.6)
+            hint = f" (did you mean {near[0]}?)" if near else f" (allowed: {', '.join(sorted(known))})"
+            self.fail(k, what + hint)
 
     def array(self, k: str, default=...):
         v = self.get(k, default)
         if v is default and default is not ...:
             return v
         try:
-            arr = np.array(v, dtype=np.float64)
-        except (TypeError, ValueError):
-            self.fail(k, "must be a number or a (nested) list of numbers")
+            arr = as_real(v, k).astype(np.float64)
+        except TypeError as exc:
+            got = str(exc).split(", got ", 1)[-1] if ", got " in str(exc) else repr(v)[:40]
+            self.fail(k, f"must be a number or a (nested) list of numbers, got {got}")
         if not np.all(np.isfinite(arr)):
             self.fail(k, "must be finite")
         return arr
@@ -238,8 +262,121 @@ def _check_agent(cfg: AgentConfig, weights: np.ndarray, mu: float, dt: float, i:
         raise ScenarioError(f"{source}: {where} (agent {i + 1}): {message(st)}")
 
 
+# the top level's keys: an unknown one is named before a missing table is (a typo, [simulaton])
+TOP_KEYS = ("name", "description", "graph", "simulation", "reference", "controller", "quantizer", "plant", "can",
+            "paper")
+
+
+def _u_max(u_min: float, delta: float) -> float | None:
+    """The top level of the scenario's quantizer (FC_QUANT_MAX_LEVELS levels), None if the C core refuses it."""
+    from .quantizer import Quantizer
+    try:
+        return Quantizer("log", u_min, delta=delta).u_max
+    except ValueError:
+        return None
+
+
+def _bisect(ok, lo: float, hi: float, log: bool = False) -> tuple[float, float]:
+    """(a, b), ok(a) and not ok(b), a monotone predicate's boundary to ~1e-4 relative."""
+    for _ in range(80):
+        mid = math.sqrt(lo * hi) if log else 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        if abs(hi - lo) <= 1e-4 * abs(lo):
+            break
+    return lo, hi
+
+
+def _check_levels(u_min: float, delta: float, qt: "_Table") -> None:
+    """The code book must exist in double: u_max = rho^(1-L) u_min / (1 - delta) finite, levels increasing."""
+    from .quantizer import MAX_LEVELS
+    if u_min < 2 * 2.2250738585072014e-308:
+        qt.fail("u_min", f"must be >= 2 x the smallest normal double, 4.45e-308 (got {u_min:g})")
+    if _u_max(u_min, delta) is not None:
+        return
+    if _u_max(u_min, 1e-12) is None:  # no delta helps: u_min itself is too large
+        top = _bisect(lambda u: _u_max(u, delta) is not None, 4.5e-308, u_min, log=True)[0]
+        qt.fail("u_min", f"the top level of {MAX_LEVELS} levels overflows a double at delta = {delta:g}: "
+                         f"allowed u_min <= {top:.3g} (got {u_min:g})")
+    top = _bisect(lambda d: _u_max(u_min, d) is not None, 1e-12, delta)[0]
+    qt.fail("delta", f"the top level of {MAX_LEVELS} levels overflows a double at u_min = {u_min:g}: "
+                     f"allowed delta in (0, {top:.4g}] (got {delta:g})")
+
+
+def _check_first_control(configs, graph: Graph, x0: np.ndarray, reference: Reference, qt: "_Table") -> None:
+    """Each agent's control at t = 0 must lie within the quantizer's top level: else the run stops at
+    its first tick with FC_E_QUANT_RANGE, which reads like a divergence."""
+    from .agent import Agent
+    from .quantizer import MAX_LEVELS
+    q = configs[0].quantizer
+    u_max = _u_max(q.u_min, q.delta)
+    n = configs[0].order
+    yr = reference.derivatives(0.0, n)
+    for i, cfg in enumerate(configs):
+        nb = graph.neighbours(i)
+        try:
+            free = dataclasses.replace(cfg, quantizer=dataclasses.replace(cfg.quantizer, kind="none"))
+            u0 = abs(Agent(free, len(nb)).eval(x0[i], x0[nb], graph.adjacency[i, nb], float(graph.pinning[i]),
+                                                yr)["u"])
+        except (ValueError, TypeError):  # the run will say what is wrong
+            continue
+        if not (u0 > u_max):
+            continue
+        span = u_max / q.u_min
+        need_u = q.u_min * u0 / u_max
+        where = f"agent {i + 1} sends |u| = {u0:.3g} at t = 0, above the top level u_max = {u_max:.3g}"
+        if span < 10:  # the levels are too fine to climb out of u_min's decade
+            lo = _bisect(lambda d: not ((_u_max(q.u_min, d) or math.inf) >= u0), q.delta, 1 - 1e-12)[1]
+            qt.fail("delta", f"{where} ({MAX_LEVELS} levels at delta = {q.delta:g} span x{span:.3g} above u_min): "
+                             f"allowed delta >= {lo:.3g} at u_min = {q.u_min:g}, or u_min >= {need_u:.3g} "
+                             f"(got {q.delta:g})")
+        qt.fail("u_min", f"{where} (u_min x {span:.3g} at delta = {q.delta:g}): allowed u_min >= {need_u:.3g} "
+                         f"at this delta (got {q.u_min:g})")
+
+
+def _gain_bound_met(cfg: AgentConfig, weights: np.ndarray, mu: float, dt: float) -> bool:
+    from ._core import ffi, lib
+    from .agent import _fill_config
+    a = ffi.new("fc_agent *")
+    if lib.fc_agent_init(a, _fill_config(cfg, len(weights))) != lib.FC_OK:
+        return True  # init's own verdict is load()'s business
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    return lib.fc_agent_lambda_max(a, ffi.from_buffer("fc_real[]", w), float(mu), float(dt),
+                                   ffi.new("fc_real[]", lib.FC_MAX_ORDER)) != lib.FC_E_GAIN_BOUND_DT
+
+
+def check_period(sc: Scenario, dt: float, what: str = "dt") -> None:
+    """ValueError naming `what` if the control period dt is not a finite number in (0, inf) or if some
+    agent's sampled-loop gain bound cannot be met at it (the check load() makes at the scenario's dt)."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating, np.integer)) \
+            or not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"{what}: must be a finite number > 0, got {dt!r}")
+    dt = float(dt)
+    g = sc.graph
+    for i, cfg in enumerate(sc.configs):
+        nb = g.neighbours(i)
+        args = (cfg, g.adjacency[i, nb], float(g.pinning[i]))
+        if not _gain_bound_met(*args, dt):
+            top = _bisect(lambda h: _gain_bound_met(*args, h), min(sc.dt, dt), dt, log=True)[0] \
+                if _gain_bound_met(*args, min(sc.dt, dt)) else None
+            allowed = f"allowed dt <= {top:.3g} s" if top else "lower phi_max or the gains"
+            raise ValueError(f"{what}: agent {i + 1}'s sampled-loop gain bound cannot be met at dt = {dt:g} s "
+                             f"even with lambda = 0: {allowed} (got {dt:g})")
+
+
+def ticks(duration: float, dt: float, what: str = "duration") -> int:
+    """round(duration / dt) as an int >= 1, or ValueError (a ratio too large to count is one too)."""
+    r = duration / dt
+    if not (math.isfinite(r) and r < 2.0**62):
+        raise ValueError(f"{what}: {duration:g} s at dt = {dt:g} s is more ticks than can be counted")
+    steps = int(round(r))
+    if steps < 1:
+        raise ValueError(f"duration ({duration} s) must be at least one control period dt ({dt} s)")
+    return steps
+
+
 def parse(data: dict, source: str) -> Scenario:
     top = _Table(data, "", source)
+    top.done(TOP_KEYS)
     name = top.get("name", kind=str)
     description = top.get("description", "", kind=str)
 
@@ -247,6 +384,9 @@ def parse(data: dict, source: str) -> Scenario:
     try:
         graph = Graph(g.get("adjacency"), g.get("pinning"))
     except (ValueError, TypeError) as exc:
+        head, _, rest = str(exc).partition(" ")
+        if head in ("adjacency", "pinning"):  # the message starts with the key it is about
+            raise ScenarioError(f"{source}: {g.key(head)}: {rest}") from None
         raise ScenarioError(f"{source}: graph: {exc}") from None
     g.done()
     N = graph.n_agents
@@ -312,7 +452,7 @@ def parse(data: dict, source: str) -> Scenario:
     theta0 = [0.0] * n
     if fz is not None:
         steps = fz.get("steps")
-        if not isinstance(steps, list) or not all(isinstance(s, int) and 1 <= s <= n for s in steps):
+        if not isinstance(steps, list) or not all(isinstance(s, int) and not isinstance(s, bool) and 1 <= s <= n for s in steps):
             fz.fail("steps", f"must list steps in 1..{n} that carry a fuzzy basis")
         centres = fz.array("centres")
         if centres.ndim != 1 or centres.size < 1:
@@ -342,6 +482,7 @@ def parse(data: dict, source: str) -> Scenario:
     if not (0 < qspec["delta"] < 1):
         qt.fail("delta", "must lie in (0, 1)")
     qt.done()
+    _check_levels(qspec["u_min"], qspec["delta"], qt)
 
     pl = top.sub("plant")
     model = pl.get("model", kind=str)
@@ -389,6 +530,7 @@ def parse(data: dict, source: str) -> Scenario:
         nb = graph.neighbours(i)
         _check_agent(cfg, graph.adjacency[i, nb], float(graph.pinning[i]), dt, i, c, source)
         configs.append(cfg)
+    _check_first_control(configs, graph, x0, reference, qt)
     sc = Scenario(name, description, graph, configs, plant, reference, x0, duration, dt, substeps, paper, source,
                   resolution_auto, can_encoding)
     return sc.deployed()  # the default deployment: double precision, exact states

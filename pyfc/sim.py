@@ -12,6 +12,7 @@ plant gets q(u) back, as a deployed float32 controller on a real plant does
 (tests/test_real_float32.py: bit for bit `make -C c_core test REAL=float`'s loop)."""
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Callable
@@ -24,7 +25,8 @@ from .network import Controllers
 from .plants import is_c_plant
 from .record import (JUMP_THRESHOLD, Chunk, Recorder, Result, check_record_every,  # noqa: F401 (re-exported)
                      reference_at_ticks)
-from .scenario import Scenario
+from ._arrays import finite, real_array
+from .scenario import Scenario, check_period, ticks
 
 ffi, lib = _backend.get("float64").ffi, _backend.get("float64").lib  # status codes: the same in every backend
 
@@ -89,15 +91,11 @@ def simulate(sc: Scenario, quantizer: str | None = None, duration: float | None 
     if loop == "c" and not c_plant:
         raise ValueError("loop='c' needs a C plant (example1, example2, or strict-feedback from expressions)")
     qkind = sc.configs[0].quantizer.kind
-    duration = sc.duration if duration is None else float(duration)
-    dt = sc.dt if dt is None else float(dt)
-    if not (dt > 0) or not (duration > 0):
-        raise ValueError("duration and dt must be > 0")
-    steps = int(round(duration / dt))
-    if steps < 1:
-        raise ValueError(f"duration ({duration} s) must be at least one control period dt ({dt} s)")
+    duration, dt = check_horizon(sc, duration, dt)
+    steps = ticks(duration, dt)
+    x = real_array(sc.x0, "x0", (sc.n_agents, sc.order))  # the plant's state: double in every backend
+    finite(x, "x0")
     ctrl = Controllers(sc.configs, sc.graph, real=real)
-    x = np.array(sc.x0, dtype=np.float64, order="C")  # the plant's state: double in every backend
     rec = Recorder(scenario=sc.name, quantizer=qkind, dt=dt, steps=steps, x0=x,
                    yr_of=reference_at_ticks(sc.reference, dt), lam0=ctrl.lam(), theta0=ctrl.theta(),
                    rules=rules_of(sc.configs, sc.order), record_every=record_every)
@@ -106,6 +104,22 @@ def simulate(sc: Scenario, quantizer: str | None = None, duration: float | None 
     if progress is not None:
         progress(steps)
     return rec.finish(failure)
+
+
+def check_horizon(sc: Scenario, duration=None, dt=None) -> tuple[float, float]:
+    """(duration, dt), the scenario's where None, each a finite number > 0; a dt other than the
+    scenario's must meet every agent's sampled-loop gain bound (scenario.check_period)."""
+    out = []
+    for what, v, default in (("duration", duration, sc.duration), ("dt", dt, sc.dt)):
+        if v is None:
+            v = default
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                or not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{what} must be a finite number > 0, got {v!r}")
+        out.append(float(v))
+    if out[1] != sc.dt:
+        check_period(sc, out[1])
+    return out[0], out[1]
 
 
 def rules_of(configs, order: int) -> np.ndarray:

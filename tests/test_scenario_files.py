@@ -238,8 +238,10 @@ def test_nonexistent_file(tmp_path):
 
 
 def test_directory_is_not_a_scenario(tmp_path):
-    with pytest.raises(ScenarioError, match="not found"):
+    # issue 11: it said "not found"; the directory is there, it is just not a file
+    with pytest.raises(ScenarioError, match=r"is a directory, not a scenario file") as info:
         load(str(tmp_path))
+    assert str(info.value).startswith(f"{tmp_path}: ")
 
 
 def test_unknown_scenario_name_lists_shipped():
