@@ -109,6 +109,10 @@ def _check_args(sc, args, record_every: int = 1) -> int:
                                  f"before the run ends at t = {end:g} s (got {_fault_text(e)})")
     if hasattr(args, "state_lsb"):
         _check_lsb(sc, args)
+        if args.event_threshold > 0 and not args.timeout > args.event_max_interval:
+            raise ValueError(f"--timeout: with event-triggered sending (--event-threshold > 0) the link timeout must "
+                             f"exceed --event-max-interval ({args.event_max_interval:g} s), or neighbours flap to lost "
+                             f"(got {args.timeout:g})")
     rules = rules_of(sc.configs, n)
     try:
         check_memory(steps, N, n, record_every, int(rules.max(initial=0)),

@@ -171,8 +171,8 @@ class _Table:
 
     def array(self, k: str, default=...):
         v = self.get(k, default)
-        if v is default and default is not ...:
-            return v
+        if v is default and default is not ...:  # absent: None stays None, a number becomes an array
+            return None if v is None else np.asarray(v, dtype=np.float64)
         try:
             arr = as_real(v, k).astype(np.float64)
         except TypeError as exc:
