@@ -350,3 +350,12 @@ def test_a_pinned_agent_needs_yr():
     with pytest.raises(ValueError):
         a.step(**GOOD, mu=1.0)
     np.testing.assert_array_equal(a.lam, before)  # refused before the C step
+
+
+@pytest.mark.parametrize("key", ["gamma", "chi", "eta", "eps_bar", "lambda0"])
+def test_a_per_step_key_left_out_takes_its_default(tmp_path, key):
+    # found by the fuzzer: the default came back as a float and crashed with AttributeError
+    text = re.sub(rf"\n{key} = .*", "", EXAMPLE1)
+    sc = load(_file(tmp_path, text=text))
+    default = {"gamma": 1.0, "chi": 0.01, "eta": 1.0, "eps_bar": 0.01, "lambda0": 0.0}[key]
+    np.testing.assert_array_equal(getattr(sc.configs[0], key), [default, default])
