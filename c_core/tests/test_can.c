@@ -328,6 +328,89 @@ static void test_crc_values(void)
     CHECK(collisions == 0);
 }
 
+/* Bitwise CRCs straight from their definitions (MSB first, no table), for known answers
+ * independent of the codec's nibble tables. */
+static uint8_t ref_crc8_reg(uint8_t crc, const uint8_t *b, int len)
+{
+    for (int i = 0; i < len; i++) {
+        crc = (uint8_t)(crc ^ b[i]);
+        for (int k = 0; k < 8; k++)
+            crc = (uint8_t)(crc & 0x80u ? (unsigned)(crc << 1) ^ 0x1Du : (unsigned)(crc << 1));
+    }
+    return crc;
+}
+
+/* CRC-8 SAE J1850: init 0xFF, xorout 0xFF */
+static unsigned ref_crc8(const uint8_t *b, int len) { return ref_crc8_reg(0xFF, b, len) ^ 0xFFu; }
+
+static uint16_t ref_crc16_reg(uint16_t crc, const uint8_t *b, int len)
+{
+    for (int i = 0; i < len; i++) {
+        crc = (uint16_t)(crc ^ (unsigned)b[i] << 8);
+        for (int k = 0; k < 8; k++)
+            crc = (uint16_t)(crc & 0x8000u ? (unsigned)(crc << 1) ^ 0x1021u : (unsigned)(crc << 1));
+    }
+    return crc;
+}
+
+/* the byte string the protocol's check covers: ID low byte, ID high 3 bits, then the data */
+static int id_then_data(uint32_t id, const uint8_t *data, int len, uint8_t *out)
+{
+    out[0] = (uint8_t)(id & 0xFFu);
+    out[1] = (uint8_t)((id >> 8) & 0x07u);
+    memcpy(out + 2, data, (size_t)len);
+    return len + 2;
+}
+
+static void test_crc_known_answers(void)
+{
+    const uint8_t *check = (const uint8_t *)"123456789";
+    /* the catalogue's check values validate the reference first */
+    CHECK(ref_crc8(check, 9) == 0x4Bu);
+    CHECK(ref_crc16_reg(0xFFFF, check, 9) == 0x29B1);
+    /* through the API: for each high byte exactly one low byte brings the CRC-8 register back
+     * to its init 0xFF, so fc_can_crc8 over those IDs and "123456789" gives the check value */
+    int ids = 0;
+    for (uint32_t id = 0; id < 0x800; id++) {
+        const uint8_t head[2] = {(uint8_t)(id & 0xFFu), (uint8_t)(id >> 8)};
+        if (ref_crc8_reg(0xFF, head, 2) != 0xFF)
+            continue;
+        ids++;
+        CHECKF(fc_can_crc8(id, check, 9) == 0x4B, "id 0x%03x", (unsigned)id);
+    }
+    CHECK(ids == 8);
+    /* the API against the reference over the concatenation, random IDs, data and lengths
+     * 0..62 (the longest FD check covers 62 bytes); IDs above 11 bits keep their low 11 */
+    tu_seed(0xC0C0);
+    uint8_t data[64], all[66];
+    int bad8 = 0, bad16 = 0;
+    for (int trial = 0; trial < 2000; trial++) {
+        const uint32_t id = (uint32_t)tu_rand_u64() & (trial % 2 ? 0x7FFu : 0xFFFFFFFFu);
+        const int len = tu_rand_int(0, 62);
+        for (int i = 0; i < len; i++)
+            data[i] = (uint8_t)tu_rand_u64();
+        const int m = id_then_data(id, data, len, all);
+        bad8 += fc_can_crc8(id, data, len) != ref_crc8(all, m);
+        bad16 += fc_can_crc16(id, data, len) != ref_crc16_reg(0xFFFF, all, m);
+    }
+    CHECKF(bad8 == 0 && bad16 == 0, "%d CRC-8 and %d CRC-16 values differ from the reference", bad8, bad16);
+    /* and a frame on the wire carries exactly those values */
+    fc_can_codec c;
+    fc_can_frame f;
+    CHECK(codec(&c, FC_CAN_INT16, 2, LSB12, FC_CAN_INT16, 3, LSB12));
+    const fc_real x[2] = {R(0.75), R(-0.5)};
+    CHECK(fc_can_pack_state(&c, 9, 0, x, 33, &f, NULL) == FC_OK);
+    int m = id_then_data(f.id, f.data, 7, all);
+    CHECK(f.data[7] == ref_crc8(all, m));
+#if FC_CAN_MAX_DATA >= 32
+    CHECK(codec(&c, FC_CAN_FLOAT32, 2, R(0), FC_CAN_FLOAT32, 3, R(0)));
+    CHECK(fc_can_pack_state(&c, 9, 0, x, 33, &f, NULL) == FC_OK && f.dlc == 12);
+    m = id_then_data(f.id, f.data, 10, all);
+    const uint16_t crc = ref_crc16_reg(0xFFFF, all, m);
+    CHECK(f.data[10] == (crc & 0xFFu) && f.data[11] == (crc >> 8));
+#endif
+}
+
 static long tick_of(uint8_t counter, long now)
 {
     long t = 12345;
@@ -386,6 +469,7 @@ int main(void)
     RUN(test_every_single_bit_error_is_caught);
     RUN(test_lengths_formats_and_ids_outside_the_protocol);
     RUN(test_crc_values);
+    RUN(test_crc_known_answers);
     RUN(test_counter_tick);
     RUN(test_lsb_bound);
     return tu_summary();
