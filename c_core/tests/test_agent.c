@@ -240,6 +240,200 @@ static void test_example1_closed_loop_converges(void)
     CHECK(memcmp(&copy0, &agents[0], sizeof copy0) == 0);
 }
 
+/* |a - b| <= tol max(|b|, floor) over n values: a relative test with a floor, as in
+ * tests/test_kernels.py */
+static int rel_close(const fc_real *a, const fc_real *b, int n, double tol, double floor)
+{
+    for (int i = 0; i < n; i++) {
+        const double d = fabs((double)a[i] - (double)b[i]), s = fabs((double)b[i]);
+        if (!(d <= tol * (s > floor ? s : floor)))
+            return 0;
+    }
+    return 1;
+}
+
+static fc_real urand(double lo, double hi) { return (fc_real)tu_uniform(lo, hi); }
+
+/* A random configuration where the closed form applies (the strategy of tests/test_kernels.py):
+ * order n, B slots, odd powers, a basis at step n or none, either root, with or without the
+ * cap, the state resolution, the slope smoothing, the gain bound and the theta box. */
+static void random_closed_form_config(fc_agent_config *c, int n, int B)
+{
+    static const int powers[3] = {1, 3, 5};
+    static const double phi_max[3] = {0, 1.5, 10}, resolution[3] = {0, 1e-6, 1e-3}, slope[3] = {0, 1e-5, 1e-2},
+                        gain[3] = {0, 0.5, 5};
+    memset(c, 0, sizeof *c);
+    c->order = n;
+    c->n_slots = B;
+    for (int l = 0; l + 1 < n; l++)
+        c->power[l] = powers[tu_rand_int(0, 2)];
+    for (int q = 0; q < n; q++) {
+        c->c[q] = urand(0.1, 1.0);
+        c->gamma[q] = c->gamma_nb[q] = urand(0.5, 2);
+        c->chi[q] = urand(0.01, 0.1);
+        c->eta[q] = urand(0.5, 1.5);
+        c->eps_bar[q] = urand(0, 0.05);
+        c->lambda0[q] = urand(0, 0.3);
+    }
+    c->m = urand(0.1, 1);
+    c->p = urand(0.05, 0.2);
+    c->kappa = urand(0.01, 0.2);
+    c->delta = R(0.1);
+    c->root_mode = tu_rand_int(0, 1) ? FC_ROOT_SMOOTH : FC_ROOT_EXACT;
+    c->root_eps = urand(0.05, 0.3);
+    c->phi_max = (fc_real)phi_max[tu_rand_int(0, 2)];
+    c->state_resolution = (fc_real)resolution[tu_rand_int(0, 2)];
+    c->root_slope_eps = (fc_real)slope[tu_rand_int(0, 2)];
+    c->gain_bound = (fc_real)gain[tu_rand_int(0, 2)];
+    c->theta_max = tu_rand_int(0, 1) ? R(0.6) : R(0);
+    if (tu_rand_int(0, 1)) {
+        const int M = tu_rand_int(1, 6);
+        fc_real centres[FC_MAX_RULES * FC_MAX_ORDER], sigmas[FC_MAX_RULES * FC_MAX_ORDER];
+        for (int k = 0; k < M * n; k++) {
+            centres[k] = urand(-1.5, 1.5);
+            sigmas[k] = urand(0.6, 2.0);
+        }
+        c->has_fls[n - 1] = 1;
+        CHECK(fc_fuzzy_init(&c->fls[n - 1], n, M, centres, sigmas) == FC_OK);
+        for (int w = 0; w < M; w++)
+            c->theta0[n - 1][w] = urand(-0.5, 0.5);
+    }
+    c->quantizer.kind = FC_QUANT_NONE;
+    c->quantizer.reading = FC_HYST_RELAY;
+    c->quantizer.u_min = R(0.01);
+    c->quantizer.rho = R(0.9) / R(1.1);
+    c->quantizer.n_levels = FC_QUANT_MAX_LEVELS;
+}
+
+/* n = 1..3: the closed kernel against the jets kernel (its oracle) on random configurations
+ * and inputs, then one step each: the same outputs and estimates to rounding, or the same
+ * refusal. What tests/test_kernels.py checks from Python, here for a C-only build. */
+static void test_kernels_agree_at_orders_1_to_3(void)
+{
+#ifdef FC_REAL_FLOAT
+    const double tol = 2e-3, floor = 1e-4;
+#else
+    const double tol = 1e-10, floor = 1e-12;
+#endif
+    tu_seed(0x5EED0123u);
+    int compared = 0, refused = 0, with_fls = 0;
+    for (int trial = 0; trial < 600; trial++) {
+        const int n = 1 + trial % 3, B = tu_rand_int(0, 3);
+        fc_agent_config c;
+        fc_agent ac, aj;
+        random_closed_form_config(&c, n, B);
+        c.kernel = FC_KERNEL_CLOSED;
+        CHECK(fc_agent_init(&ac, &c) == FC_OK && ac.kernel == FC_KERNEL_CLOSED);
+        c.kernel = FC_KERNEL_JETS;
+        CHECK(fc_agent_init(&aj, &c) == FC_OK && aj.kernel == FC_KERNEL_JETS);
+        fc_real x[FC_MAX_ORDER], xnb[FC_MAX_NEIGHBOURS * FC_MAX_ORDER], w[FC_MAX_NEIGHBOURS],
+            yr[FC_MAX_ORDER + 1];
+        for (int l = 0; l < n; l++)
+            x[l] = urand(-1, 1);
+        for (int k = 0; k < B * n; k++)
+            xnb[k] = urand(-1, 1);
+        for (int b = 0; b < B; b++)
+            w[b] = urand(0, 1.5);
+        for (int l = 0; l <= n; l++)
+            yr[l] = urand(-0.5, 0.5);
+        const int pick = tu_rand_int(0, 2);
+        const fc_real mu = pick == 0 ? R(0) : pick == 1 ? R(1) : urand(0.2, 2.0);
+        fc_agent_output oc, oj;
+        const size_t wl = sizeof work / sizeof work[0];
+        CHECK(fc_agent_eval(&ac, x, xnb, w, mu, yr, NULL, 0, &oc) == FC_OK);
+        CHECK(fc_agent_eval(&aj, x, xnb, w, mu, yr, work, wl, &oj) == FC_OK);
+        int ok = rel_close(&oc.u, &oj.u, 1, tol, floor) && rel_close(&oc.v, &oj.v, 1, tol, floor);
+        ok &= rel_close(oc.e, oj.e, n, tol, floor) && rel_close(oc.abar, oj.abar, n, tol, floor);
+        ok &= rel_close(oc.alpha, oj.alpha, n - 1, tol, floor) && rel_close(oc.phi, oj.phi, n - 1, tol, floor);
+        ok &= rel_close(oc.known, oj.known, n - 1, tol, floor) && rel_close(oc.lambda_dot, oj.lambda_dot, n, tol, floor);
+        if (c.has_fls[n - 1]) {
+            ok &= rel_close(oc.theta_dot[n - 1], oj.theta_dot[n - 1], c.fls[n - 1].n_rules, tol, floor);
+            with_fls++;
+        }
+        CHECKF(ok, "trial %d (n %d, B %d): u %.17g vs %.17g", trial, n, B, (double)oc.u, (double)oj.u);
+        const fc_status sc = fc_agent_step(&ac, x, xnb, w, mu, yr, R(0.01), NULL, 0, &oc);
+        const fc_status sj = fc_agent_step(&aj, x, xnb, w, mu, yr, R(0.01), work, wl, &oj);
+        CHECKF(sc == sj && (sc == FC_OK || sc == FC_E_GAIN_BOUND_DT), "trial %d: %s vs %s", trial,
+               fc_status_name((int)sc), fc_status_name((int)sj));
+        refused += sc != FC_OK;
+        ok = rel_close(ac.lambda, aj.lambda, n, tol, floor);
+        if (c.has_fls[n - 1])
+            ok &= rel_close(ac.theta[n - 1], aj.theta[n - 1], c.fls[n - 1].n_rules, tol, floor);
+        CHECKF(ok, "trial %d: the estimates after one step", trial);
+        compared++;
+    }
+    printf("  kernels, n = 1..3: %d random cases, %d with a basis, %d refused by the gain bound (both)\n",
+           compared, with_fls, refused);
+    CHECK(compared == 600 && with_fls > 200 && refused < 300);
+}
+
+/* the state a step changes, compared bit for bit */
+static int same_estimates(const fc_agent *a, const fc_agent *b)
+{
+    return memcmp(a->theta, b->theta, sizeof a->theta) == 0 && memcmp(a->theta_nb, b->theta_nb, sizeof a->theta_nb) == 0 &&
+           memcmp(a->lambda, b->lambda, sizeof a->lambda) == 0 &&
+           memcmp(&a->quant.last_u, &b->quant.last_u, sizeof a->quant.last_u) == 0 &&
+           a->quant.last_code == b->quant.last_code;
+}
+
+/* Determinism: fc_network_step equals fc_agent_step called per agent (neighbour states
+ * gathered by hand), bit for bit, over closed loops of both examples with either kernel and
+ * live weights; so a batched network step may never change a trajectory. */
+static void test_network_step_is_the_per_agent_step_bit_for_bit(void)
+{
+    for (int ex = 1; ex <= 2; ex++)
+        for (int kernel = FC_KERNEL_JETS; kernel <= FC_KERNEL_CLOSED; kernel++) {
+            const int n = ex + 1;
+            fc_agent net[N_AG], solo[N_AG];
+            fc_agent_config c;
+            for (int i = 0; i < N_AG; i++) {
+                CHECK((ex == 1 ? fw_example1_config(&c, i) : fw_example2_config(&c, i)) == FC_OK);
+                c.kernel = kernel;
+                CHECK(fc_agent_init(&net[i], &c) == FC_OK && fc_agent_init(&solo[i], &c) == FC_OK);
+            }
+            const int idx[N_AG * 2] = {1, 2, 0, 2, 0, 1};
+            fc_real wt[N_AG * 2], mu[N_AG] = {R(1), R(0), R(0)};
+            const fc_real yr[4] = {ex == 1 ? FW_YR0 : FW_EX2_YR0, R(0), R(0), R(0)};
+            fc_plant_real xa[N_AG * 3], xb[N_AG * 3], ua[N_AG], ub[N_AG], pw[4 * N_AG * 3];
+            for (int i = 0; i < N_AG; i++)
+                for (int l = 0; l < n; l++)
+                    xa[i * n + l] = xb[i * n + l] = ex == 1 ? fw_x0[i][l] : fw_ex2_x0[i][l];
+            fc_plant plant = {.kind = ex == 1 ? FC_PLANT_EXAMPLE1 : FC_PLANT_EXAMPLE2,
+                              .dist_amplitude = P(0.02), .dist_omega = P(0.005)};
+            int same = 1, ok = 1, failed = 0, k = 0;
+            for (; k < 2000 && ok && same; k++) {
+                for (int j = 0; j < N_AG * 2; j++) /* weights that change with time */
+                    wt[j] = R(1) + R(0.5) * (fc_real)((k / 50 + j) % 3);
+                mu[0] = R(1) + R(0.25) * (fc_real)((k / 100) % 2);
+                fc_real x[N_AG * 3], xs[N_AG * 3], u[N_AG], qu[N_AG];
+                for (int j = 0; j < N_AG * n; j++) {
+                    x[j] = (fc_real)xa[j];
+                    xs[j] = (fc_real)xb[j];
+                }
+                ok &= fc_network_step(net, N_AG, 2, x, idx, wt, mu, yr, FW_DT, work, sizeof work / sizeof work[0], u,
+                                      qu, &failed) == FC_OK;
+                for (int i = 0; i < N_AG; i++) {
+                    fc_real xnb[2 * 3];
+                    for (int b = 0; b < 2; b++)
+                        for (int l = 0; l < n; l++)
+                            xnb[b * n + l] = xs[idx[i * 2 + b] * n + l];
+                    fc_agent_output o;
+                    ok &= fc_agent_step(&solo[i], &xs[i * n], xnb, &wt[i * 2], mu[i], yr, FW_DT, work,
+                                        sizeof work / sizeof work[0], &o) == FC_OK;
+                    same &= memcmp(&o.u, &u[i], sizeof o.u) == 0 && memcmp(&o.qu, &qu[i], sizeof o.qu) == 0;
+                    same &= same_estimates(&net[i], &solo[i]);
+                    ua[i] = (fc_plant_real)qu[i];
+                    ub[i] = (fc_plant_real)o.qu;
+                }
+                ok &= fc_plant_rk4(&plant, N_AG, P(k) * P(0.01), P(0.01), 1, xa, ua, pw) == FC_OK;
+                ok &= fc_plant_rk4(&plant, N_AG, P(k) * P(0.01), P(0.01), 1, xb, ub, pw) == FC_OK;
+                same &= memcmp(xa, xb, sizeof(fc_plant_real) * (size_t)(N_AG * n)) == 0;
+            }
+            CHECKF(ok && (k == 2000 || !same), "example %d, kernel %d: the loop stopped at tick %d", ex, kernel, k);
+            CHECKF(same, "example %d, kernel %d: the trajectories differ from tick %d", ex, kernel, k - 1);
+        }
+}
+
 #if FC_MAX_ORDER >= 4
 /* |a - b| <= tol max(|b|, 1e-6) over n values */
 static int close_to(const fc_real *a, const fc_real *b, int n, double tol)
@@ -308,6 +502,8 @@ int main(void)
     RUN(test_overflowing_theta_update_is_refused);
     RUN(test_kernel_choice);
     RUN(test_example1_closed_loop_converges);
+    RUN(test_kernels_agree_at_orders_1_to_3);
+    RUN(test_network_step_is_the_per_agent_step_bit_for_bit);
 #if FC_MAX_ORDER >= 4
     RUN(test_order4_kernels_agree);
 #endif
