@@ -4,6 +4,7 @@
  * (double, or float with -DFC_PLANT_FLOAT; fc_real plays no part), clean under
  * ASan + UBSan. Last line: "N passed, M failed". */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "pyfc/fc.h"
@@ -426,6 +427,145 @@ static void test_example2_as_expressions(void)
     CHECKF(worst >= 0 && worst <= 100 * R_EPS, "max difference %g = %.2g eps", worst, worst / R_EPS);
 }
 
+/* ------------------------------------ the examples' rates against the paper's formulas */
+
+/* The right-hand sides of Liu, Ma & Wang's Examples 1 and 2, written here from the paper
+ * (pow and libm in double, not the plant's code) at random states, controls and times. */
+static void test_example_rates_are_the_papers_formulas(void)
+{
+    tu_seed(0xF0F0);
+    double worst = 0;
+    for (int trial = 0; trial < 500; trial++) {
+        const fc_plant_real A = rnd(-1, 1), w = rnd(0, 3), t = rnd(0, 100);
+        const fc_plant p1 = {.kind = FC_PLANT_EXAMPLE1, .dist_amplitude = A, .dist_omega = w};
+        const fc_plant p2 = {.kind = FC_PLANT_EXAMPLE2, .dist_amplitude = A, .dist_omega = w};
+        fc_plant_real x[N_AG * 3], u[N_AG], dx[N_AG * 3];
+        for (int j = 0; j < N_AG * 3; j++)
+            x[j] = rnd(-2, 2);
+        for (int i = 0; i < N_AG; i++)
+            u[i] = rnd(-5, 5);
+        /* w t rounded to the plant's type first: in float, t up to 100 makes that rounding,
+         * not the formula, the largest difference */
+        const double d = (double)A * cos((double)(fc_plant_real)(w * t));
+        CHECK(fc_plant_deriv(&p1, N_AG, t, x, u, dx) == FC_OK);
+        for (int i = 0; i < N_AG; i++) {
+            const double x1 = (double)x[2 * i], x2 = (double)x[2 * i + 1];
+            /* x1' = x2^3, x2' = u - x1 sin(x2) + A cos(w t) */
+            const double want[2] = {pow(x2, 3), (double)u[i] - x1 * sin(x2) + d};
+            const double scale[2] = {fabs(want[0]), fabs((double)u[i]) + fabs(x1) + fabs(d)};
+            for (int l = 0; l < 2; l++) {
+                const double e = fabs((double)dx[2 * i + l] - want[l]) / (scale[l] + 1e-300);
+                worst = e > worst ? e : worst;
+            }
+        }
+        CHECK(fc_plant_deriv(&p2, N_AG, t, x, u, dx) == FC_OK);
+        for (int i = 0; i < N_AG; i++) {
+            const double x2 = (double)x[3 * i + 1], x3 = (double)x[3 * i + 2];
+            /* x1' = x2^3, x2' = x3^3, x3' = u - sin(x2) - 0.1 x3 + A cos(w t) */
+            const double want[3] = {pow(x2, 3), pow(x3, 3), (double)u[i] - sin(x2) - 0.1 * x3 + d};
+            const double scale[3] = {fabs(want[0]), fabs(want[1]),
+                                     fabs((double)u[i]) + 1 + fabs(0.1 * x3) + fabs(d)};
+            for (int l = 0; l < 3; l++) {
+                const double e = fabs((double)dx[3 * i + l] - want[l]) / (scale[l] + 1e-300);
+                worst = e > worst ? e : worst;
+            }
+        }
+    }
+    /* a few roundings of the terms (and the plant type's sin/cos): a wrong sign, term or
+     * power is off by O(1) of the scale */
+    CHECKF(worst <= 16 * R_EPS, "worst relative difference %.3g = %.2g eps", worst, worst / R_EPS);
+}
+
+/* ------------------------------------------------------ RK4's order of convergence */
+
+/* x1' = x2, x2' = u - x1 + cos(2 t) (strict feedback, p_1 = 1): x1'' + x1 = u + cos(2 t) */
+static void forced_oscillator(fc_plant *p)
+{
+    memset(p, 0, sizeof *p);
+    p->kind = FC_PLANT_STRICT_FEEDBACK;
+    p->sf.order = 2;
+    p->sf.powers[0] = 1;
+    xk(&p->sf.f[1], 1);
+    op(&p->sf.f[1], FC_EXPR_NEG, 0);
+    konst(&p->sf.d[1], R(2));
+    op(&p->sf.d[1], FC_EXPR_T, 0);
+    op(&p->sf.d[1], FC_EXPR_MUL, 0);
+    op(&p->sf.d[1], FC_EXPR_COS, 0);
+}
+
+/* its solution from (x10, x20) at t = 0 */
+static void forced_oscillator_solution(double x10, double x20, double u, double t, double *x)
+{
+    const double a = x10 - u + 1.0 / 3.0;
+    x[0] = u - cos(2 * t) / 3 + a * cos(t) + x20 * sin(t);
+    x[1] = 2 * sin(2 * t) / 3 - a * sin(t) + x20 * cos(t);
+}
+
+/* max |x(T) - ref| after one fc_plant_rk4 call over [t0, t0 + T] in `substeps` steps */
+static double rk4_error(const fc_plant *p, int n, fc_plant_real t0, fc_plant_real T, int substeps,
+                        const fc_plant_real *x0, const fc_plant_real *u, const double *ref)
+{
+    fc_plant_real x[N_AG * 3], work[4 * N_AG * 3];
+    memcpy(x, x0, sizeof(fc_plant_real) * (size_t)(N_AG * n));
+    if (fc_plant_rk4(p, N_AG, t0, T, substeps, x, u, work) != FC_OK)
+        return -1;
+    double e = 0;
+    for (int j = 0; j < N_AG * n; j++)
+        e = fmax(e, fabs((double)x[j] - ref[j]));
+    return e;
+}
+
+/* Halving the step divides RK4's global error by 2^4 = 16 on a smooth problem: against the
+ * exact solution of a forced oscillator (its forcing in t, so wrong stage times lose order),
+ * and on the paper's Example 1 against a run at a 64x finer step. A first- or second-order
+ * slip (a stage weight, a stage time, a half step) gives ratios near 2 or 4. */
+static void test_rk4_converges_at_fourth_order(void)
+{
+#ifdef FC_PLANT_FLOAT
+    const int s0 = 4, levels = 2, levels1 = 1; /* float's rounding leaves room for coarse steps only */
+    const double lo = 12, hi = 22;
+#else
+    const int s0 = 10, levels = 3, levels1 = 3;
+    const double lo = 14.5, hi = 17.5;
+#endif
+    fc_plant osc;
+    forced_oscillator(&osc);
+    CHECK(fc_plant_init(&osc) == FC_OK);
+    const fc_plant_real x0[N_AG * 3] = {R(0.5), R(-0.3), R(1), R(0.2), R(-0.7), R(0.9), R(0.1), R(0.1), R(0.4)};
+    const fc_plant_real u[N_AG] = {R(0.25), R(-1), R(0.5)};
+    const fc_plant_real T = R(2);
+    double ref[N_AG * 3];
+    for (int i = 0; i < N_AG; i++)
+        forced_oscillator_solution((double)x0[2 * i], (double)x0[2 * i + 1], (double)u[i], (double)T, ref + 2 * i);
+    double prev = rk4_error(&osc, 2, R(0), T, s0, x0, u, ref);
+    for (int k = 1; k <= levels; k++) {
+        const double e = rk4_error(&osc, 2, R(0), T, s0 << k, x0, u, ref);
+        if (getenv("FC_TEST_VERBOSE"))
+            printf("  oscillator %d -> %d steps: ratio %.3f\n", s0 << (k - 1), s0 << k, prev / e);
+        CHECKF(e > 0 && prev / e >= lo && prev / e <= hi, "oscillator, %d -> %d steps: error %.3g -> %.3g, ratio %.2f",
+               s0 << (k - 1), s0 << k, prev, e, prev / e);
+        prev = e;
+    }
+    /* Example 1 (x1' = x2^3, x2' = u - x1 sin x2 + A cos(w t)), a fast disturbance, from t0 = 3 */
+    const fc_plant ex = {.kind = FC_PLANT_EXAMPLE1, .dist_amplitude = R(0.5), .dist_omega = R(2)};
+    const fc_plant_real t0 = R(3);
+    fc_plant_real xf[N_AG * 3], work[4 * N_AG * 3];
+    memcpy(xf, x0, sizeof xf);
+    CHECK(fc_plant_rk4(&ex, N_AG, t0, T, (4 * s0 << levels1) * 64, xf, u, work) == FC_OK);
+    for (int j = 0; j < N_AG * 2; j++)
+        ref[j] = (double)xf[j];
+    const int s1 = 4 * s0; /* the cubic needs finer steps to reach the asymptotic ratio */
+    prev = rk4_error(&ex, 2, t0, T, s1, x0, u, ref);
+    for (int k = 1; k <= levels1; k++) {
+        const double e = rk4_error(&ex, 2, t0, T, s1 << k, x0, u, ref);
+        if (getenv("FC_TEST_VERBOSE"))
+            printf("  example 1 %d -> %d steps: ratio %.3f\n", s1 << (k - 1), s1 << k, prev / e);
+        CHECKF(e > 0 && prev / e >= lo && prev / e <= hi, "example 1, %d -> %d steps: error %.3g -> %.3g, ratio %.2f",
+               s1 << (k - 1), s1 << k, prev, e, prev / e);
+        prev = e;
+    }
+}
+
 int main(void)
 {
     RUN(test_every_opcode_against_libm);
@@ -436,5 +576,7 @@ int main(void)
     RUN(test_nonfinite_state_is_not_committed);
     RUN(test_example1_as_expressions_is_bit_identical);
     RUN(test_example2_as_expressions);
+    RUN(test_example_rates_are_the_papers_formulas);
+    RUN(test_rk4_converges_at_fourth_order);
     return tu_summary();
 }
