@@ -343,3 +343,59 @@ def test_drift_is_the_trend_not_an_oscillation():
     assert abs(d["theta_norm"][1]) <= 12 * (W / w + 2 / w**2) / W**3 * 1e4
     ends = (theta[-1, 0, 1, 0] - theta[steps // 2 - 1, 0, 1, 0]) / W * 1e4
     assert abs(ends) > 20 * abs(d["theta_norm"][1])  # what the ends' difference would have said
+
+
+# -- the tail window, pinned: the last 10 % of the horizon is state rows w..d with
+# w = floor(9 d / 10) (integer arithmetic, docs/output.md), control ticks k >= w for the jumps
+
+def tail_start(d):
+    return 9 * d // 10
+
+
+def spiky_run(d, rows, ticks, K, sizes, stop_at=None):
+    """|y - y_r| = 1e-3 at every state row except rows {row: error}; s jumps only at the given
+    control ticks. Returns the metrics of the run fed in chunks (stopped after stop_at ticks)."""
+    N = 2
+    err = np.full(d + 1, 1e-3)
+    for r, v in rows.items():
+        err[r] = v
+    s = np.zeros(d)
+    for k in ticks:  # a jump at tick k: s_k differs from s_(k-1)
+        s[k:] = 1.0 - s[k - 1]
+    x = np.zeros((d, N, 2))
+    x[:, :, 0] = (2.0 + err[1:])[:, None]
+    u = np.repeat(s[:, None], N, axis=1)
+    rec = Recorder(scenario="tail", quantizer="none", dt=0.01, steps=d, x0=np.array([[2.0 + err[0], 0.0]] * N),
+                   yr_of=lambda t: np.full(len(t), 2.0), record_every=K)
+    done = d if stop_at is None else stop_at
+    feed(rec, (x[:done], u[:done], u[:done]), sizes)
+    return rec.finish(None if stop_at is None else "stopped").metrics()
+
+
+@pytest.mark.parametrize("d", [10, 11, 19, 997, 1000, 1003, 4099])
+@pytest.mark.parametrize("K, sizes", [(1, [10**6]), (1, [3, 1, 250]), (7, [13]), (64, [4096])])
+def test_the_tail_window_is_the_last_tenth_of_the_horizon(d, K, sizes):
+    w = tail_start(d)
+    assert w == int(np.floor(0.9 * d)) and d - w == -(-d // 10)  # at least 10 % of the ticks
+    # large at the start and just before the window, small inside: neither must count
+    m = spiky_run(d, {0: 7.0, w - 1: 5.0, d: 0.25}, [], K, sizes)
+    assert [a["tail_max_abs_error"] for a in m["agents"]] == pytest.approx([0.25, 0.25], rel=1e-12)
+    assert m["tail_window_s"] == pytest.approx([w * 0.01, d * 0.01], rel=1e-12)
+    # small before, large at the window's first row: it must count
+    m = spiky_run(d, {w: 3.0}, [], K, sizes)
+    assert [a["tail_max_abs_error"] for a in m["agents"]] == pytest.approx([3.0, 3.0], rel=1e-12)
+    # jumps at ticks w - 1 (outside) and w (inside): one in the window, two in the run
+    m = spiky_run(d, {}, [w - 1, w], K, sizes)
+    for a in m["agents"]:
+        assert a["jumps"] == 2
+        assert a["steady_jumps_per_s"] == pytest.approx(1 / ((d - w) * 0.01), rel=1e-12)
+
+
+@pytest.mark.parametrize("done", [537, 100, 11])
+def test_a_stopped_run_takes_the_last_tenth_of_the_ticks_it_completed(done):
+    w = tail_start(done)
+    m = spiky_run(1000, {w - 1: 5.0, done: 0.25}, [], 1, [17], stop_at=done)
+    assert m["agents"][0]["tail_max_abs_error"] == pytest.approx(0.25, rel=1e-12)
+    m = spiky_run(1000, {w: 4.0}, [w - 1, w], 1, [17], stop_at=done)
+    assert m["agents"][0]["tail_max_abs_error"] == pytest.approx(4.0, rel=1e-12)
+    assert m["agents"][0]["steady_jumps_per_s"] == pytest.approx(1 / ((done - w) * 0.01), rel=1e-12)
