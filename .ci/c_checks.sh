@@ -45,6 +45,10 @@ stage "make arm (Cortex-M4F, float, no heap, no stdio)"
 stage "make float-vs-double (Examples 1/2 closed loops, float vs double checkpoints)"
 "${MAKE[@]}" float-vs-double FVD_BUILD="$BUILD_ROOT/float-vs-double"
 
+stage "make gcc-vs-clang (Examples 1/2 closed loops at -O2, double and float: bit for bit)"
+"${MAKE[@]}" gcc-vs-clang GVC_BUILD="$BUILD_ROOT/gcc-vs-clang"
+"${MAKE[@]}" gcc-vs-clang GVC_BUILD="$BUILD_ROOT/gcc-vs-clang-float" GVC_FLAGS=-DFC_REAL_FLOAT
+
 stage "make stack-budget (Cortex-M4F, firmware capacities: step stack <= 1024 B, no heap/stdio)"
 "${MAKE[@]}" stack-budget MEMREPORT_OUT="$BUILD_ROOT/memory-report"
 

@@ -9,6 +9,7 @@
 #   make golden-test PYTHON=python   check against pyfc.reference (double only)
 #   make arm                      Cortex-M4F cross build + no-malloc/no-stdio check
 #   make float-vs-double          Examples 1/2 closed loops, float vs double checkpoints
+#   make gcc-vs-clang             Examples 1/2 closed loops built by gcc and clang: bit for bit
 #   make memory-report            type sizes, workspace, arm size/stack/undefined symbols
 #   make stack-budget             fail if the M4F step stack > STACK_BUDGET or heap/stdio used
 #   make clean
@@ -51,7 +52,7 @@ OBJS  := $(patsubst $(HERE)/src/%.c,$(BUILD)/obj/%.o,$(SRCS))
 TESTS := $(patsubst $(HERE)/tests/%.c,$(BUILD)/tests/%,$(sort $(wildcard $(HERE)/tests/test_*.c)))
 LIB   := $(BUILD)/libfccore.a
 
-.PHONY: all lib test golden-test arm clean float-vs-double memory-report stack-budget
+.PHONY: all lib test golden-test arm clean float-vs-double gcc-vs-clang memory-report stack-budget
 all: lib
 
 lib: $(LIB)
@@ -164,6 +165,29 @@ float-vs-double: $(FVD_BUILD)/dump-double $(FVD_BUILD)/dump-float
 	      if (strict && (seen[2] != n[2] || rmax > tol)) bad = 1; \
 	      if (bad) { print "float-vs-double: FAILED"; exit 1 } print "float-vs-double: OK" }' \
 	    $(FVD_BUILD)/double.txt $(FVD_BUILD)/float.txt
+
+# ---- gcc vs clang (docs/determinism.md): test_float_path's dump of both examples' closed
+# loops (the robust design, double, every 1 s checkpoint printed %.17g, 1302 lines), built
+# at -O2 by each compiler, must be byte-identical; and neither binary may hold an FMA
+# instruction (x86-64 baseline has none; with -mfma clang contracts a*b+c by default and
+# the bits change, see the doc). GVC_FLAGS adds flags to both builds.
+GVC_BUILD ?= $(HERE)/build/gcc-vs-clang
+GVC_FLAGS ?=
+GVC_CFLAGS = -std=c99 $(WARN) -O2 -I$(HERE)/include -I$(HERE)/src $(GVC_FLAGS)
+
+$(GVC_BUILD)/dump-%: $(HERE)/tests/test_float_path.c $(SRCS) $(HERE)/tests/test_util.h \
+    $(HERE)/examples/firmware/fw_config.h FORCE
+	@mkdir -p $(@D)
+	$* $(GVC_CFLAGS) $< $(SRCS) -lm -o $@
+
+gcc-vs-clang: $(GVC_BUILD)/dump-gcc $(GVC_BUILD)/dump-clang
+	$(GVC_BUILD)/dump-gcc dump robust > $(GVC_BUILD)/gcc.txt
+	$(GVC_BUILD)/dump-clang dump robust > $(GVC_BUILD)/clang.txt
+	@for c in gcc clang; do \
+	    f=$$(objdump -d $(GVC_BUILD)/dump-$$c | grep -cE '\svf(n)?m(add|sub)' || true); \
+	    echo "gcc-vs-clang: $$c: $$f FMA instructions, $$(wc -l < $(GVC_BUILD)/$$c.txt) checkpoints"; done
+	@if cmp -s $(GVC_BUILD)/gcc.txt $(GVC_BUILD)/clang.txt; then echo "gcc-vs-clang: OK, bit for bit"; \
+	else echo "gcc-vs-clang: FAILED, first difference:"; cmp $(GVC_BUILD)/gcc.txt $(GVC_BUILD)/clang.txt; exit 1; fi
 
 # ---- memory footprint (tools/memory_report.sh): host type sizes and workspace,
 # Cortex-M4F sizes, per-function stack, worst-case step stack, undefined symbols.
