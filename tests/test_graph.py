@@ -123,3 +123,15 @@ def test_slot_tables_pad_short_rows_with_minus_one():
     idx, w = Graph(A, [0, 1, 0, 0]).slot_tables()
     np.testing.assert_array_equal(idx, [[1, 2, 3], [0, -1, -1], [0, -1, -1], [0, -1, -1]])
     np.testing.assert_array_equal(w, [[1, 2, 3], [1, 0, 0], [2, 0, 0], [3, 0, 0]])
+
+
+@pytest.mark.parametrize("adjacency", [
+    pytest.param([[0, 1, 0], [1, 0, 1], [0, 1, 0]], id="path-0-1-2"),  # agent 1 is the only way through
+    pytest.param([[0, 0, 1], [0, 0, 1], [1, 1, 0]], id="star-at-2"),
+    pytest.param([[0, 1, 0, 0], [1, 0, 1, 0], [0, 1, 0, 1], [0, 0, 1, 0]], id="path-of-4"),
+])
+def test_connectivity_is_found_through_cut_vertices(adjacency):
+    """The search must start from agent 0 with nothing else marked seen (a mutation test
+    found that marking agent 1 seen at the start went unnoticed)."""
+    g = Graph(adjacency, [1] + [0] * (len(adjacency) - 1))
+    assert g.n_agents == len(adjacency)
