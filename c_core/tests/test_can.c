@@ -411,6 +411,33 @@ static void test_crc_known_answers(void)
 #endif
 }
 
+/* fc_can_message's documented zeros: agent 0 for SYNC and reference frames, count and
+ * invalid 0 for SYNC, every value past count 0; after a state frame was decoded on the same
+ * stack, so that stale fields would show (a mutation test found them unchecked). */
+static void test_unpack_zeroes_what_a_frame_does_not_carry(void)
+{
+    fc_can_codec c;
+    fc_can_frame st, sy, ref;
+    fc_can_message m;
+    CHECK(codec(&c, FC_CAN_INT16, 3, LSB12, FC_CAN_INT16, 4, LSB12));
+    const fc_real x[3] = {R(8.0), R(1), R(2)}, yr[4] = {R(1), R(2), R(3), R(4)};
+    CHECK(fc_can_pack_state(&c, 77, 0, x, 5, &st, NULL) == FC_OK);
+    CHECK(fc_can_pack_sync(9, &sy) == FC_OK && fc_can_pack_reference(&c, 1, yr, 4, &ref, NULL) == FC_OK);
+    for (int rep = 0; rep < 2; rep++) {
+        CHECK(fc_can_unpack(&c, &st, &m) == FC_OK && m.agent == 77 && m.count == 3 && m.invalid == 1u);
+        memset(&m, 0x5A, sizeof m);
+        CHECK(fc_can_unpack(&c, &sy, &m) == FC_OK && m.kind == FC_CAN_KIND_SYNC && m.counter == 9);
+        CHECK(m.agent == 0 && m.part == 0 && m.first == 0 && m.count == 0 && m.invalid == 0);
+        for (int k = 0; k < FC_CAN_MAX_VALUES; k++)
+            CHECK(m.value[k] == R(0));
+        CHECK(fc_can_unpack(&c, &st, &m) == FC_OK);
+        CHECK(fc_can_unpack(&c, &ref, &m) == FC_OK && m.kind == FC_CAN_KIND_REFERENCE && m.agent == 0 &&
+              m.part == 1 && m.first == 3 && m.count == 1 && m.invalid == 0 && m.value[0] == R(4));
+        for (int k = 1; k < FC_CAN_MAX_VALUES; k++)
+            CHECK(m.value[k] == R(0));
+    }
+}
+
 static long tick_of(uint8_t counter, long now)
 {
     long t = 12345;
@@ -470,6 +497,7 @@ int main(void)
     RUN(test_lengths_formats_and_ids_outside_the_protocol);
     RUN(test_crc_values);
     RUN(test_crc_known_answers);
+    RUN(test_unpack_zeroes_what_a_frame_does_not_carry);
     RUN(test_counter_tick);
     RUN(test_lsb_bound);
     return tu_summary();
