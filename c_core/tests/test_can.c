@@ -159,6 +159,11 @@ static void test_out_of_range_is_sent_as_not_available(void)
     CHECK(le_signed(f.data, 2) == -32768 && le_signed(f.data + 2, 2) == -32767 && le_signed(f.data + 4, 2) == -32768);
     CHECK(fc_can_unpack(&c, &f, &m) == FC_OK && m.invalid == 5u);
     CHECK(m.value[0] == R(0) && m.value[1] == R(-32767) * LSB12 && m.value[2] == R(0));
+    /* and the positive end of the range, +32767 counts, is a value (a mutation test found it unpinned) */
+    const fc_real top[3] = {R(32767) * LSB12, R(32766.5) * LSB12, R(32767.5) * LSB12};
+    CHECK(fc_can_pack_state(&c, 1, 0, top, 5, &f, &oor) == FC_OK && oor == 4u);
+    CHECK(le_signed(f.data, 2) == 32767 && fc_can_unpack(&c, &f, &m) == FC_OK && m.invalid == 4u);
+    CHECK(m.value[0] == R(32767) * LSB12);
     const fc_real huge[3] = {R(1e30), R(-1e30), R(0)}; /* v / lsb overflows in float builds */
     CHECK(fc_can_pack_reference(&c, 0, huge, 1, &f, &oor) == FC_OK && oor == 3u);
     CHECK(le_signed(f.data, 3) == -8388608 && le_signed(f.data + 3, 3) == -8388608);

@@ -59,6 +59,9 @@ static void test_init_refusals(void)
     cfg.kind = FC_CAN_KIND_STATE, cfg.own = 1, cfg.n_agents = 3, cfg.n_slots = 2, cfg.timeout = 10;
     cfg.agent[0] = 2, cfg.agent[1] = 3, cfg.weight[0] = cfg.weight[1] = R(1);
     CHECK(fc_can_link_init(&lt, &cfg, &c) == FC_OK);
+    fc_can_link_config one = cfg; /* the smallest network: one agent, no neighbours */
+    one.n_agents = 1, one.n_slots = 0;
+    CHECK(fc_can_link_init(&lt, &one, &c) == FC_OK);
     fc_can_link_config bad = cfg;
     bad.kind = FC_CAN_KIND_SYNC;
     CHECK(fc_can_link_init(&lt, &bad, &c) == FC_E_CAN_LINK_KIND);
