@@ -299,3 +299,19 @@ def test_falling_onto_the_silent_point_keeps_the_sector_bound(reading):
     out = q.step(edge)
     assert abs(out - edge) <= 0.1
     assert out == 0.0
+
+
+def test_defaults_are_the_papers_hysteresis_quantizer():
+    q = Quantizer(rho=0.5)
+    assert (q.kind, q.u_min, q.n_levels) == ("hysteresis", 0.01, MAX_LEVELS)
+
+
+def test_reset_forgets_the_state():
+    """The hysteresis output depends on the last code; reset returns to a fresh quantizer's."""
+    q, fresh = Quantizer("hysteresis", 0.1, rho=0.5), Quantizer("hysteresis", 0.1, rho=0.5)
+    q.run(np.array([0.2, 0.4, 0.8]))
+    assert q.last_code != 0
+    q.reset()
+    assert q.last_code == 0
+    u = np.array([0.15, 0.12, -0.3, 0.05])
+    np.testing.assert_array_equal(q.run(u), fresh.run(u))

@@ -399,3 +399,14 @@ def test_a_stopped_run_takes_the_last_tenth_of_the_ticks_it_completed(done):
     m = spiky_run(1000, {w: 4.0}, [w - 1, w], 1, [17], stop_at=done)
     assert m["agents"][0]["tail_max_abs_error"] == pytest.approx(4.0, rel=1e-12)
     assert m["agents"][0]["steady_jumps_per_s"] == pytest.approx(1 / ((done - w) * 0.01), rel=1e-12)
+
+
+def test_the_summary_keys_are_the_documented_ones():
+    """docs/output.md's top-level keys and their values (mutation testing found the names unpinned)."""
+    m = known_recorder(100, 1)
+    x, u, qu, theta, lam = known_signal(100)
+    m.add(x, u, qu, theta, lam)
+    s = m.finish(None).metrics()
+    assert {"scenario", "quantizer", "dt", "steps", "agents", "total_jumps", "bounded", "steady_jumps_per_s",
+            "tail_window_s", "drift_window_s"} <= set(s)
+    assert (s["scenario"], s["quantizer"], s["dt"], s["steps"]) == ("known", "hysteresis", 0.01, 100)
