@@ -456,8 +456,15 @@ def cmd_bench(args) -> int:
     return bench.main(args)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line (exit 2), like every other refusal of pyfc's."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see: {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pyfc", description="Adaptive fuzzy consensus control with quantized inputs.")
+    p = _Parser(prog="pyfc", description="Adaptive fuzzy consensus control with quantized inputs.")
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp):

@@ -180,7 +180,8 @@ def test_argparse_rejects(capsys, argv):
         main(argv)
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert "usage: pyfc" in err and "error:" in err
+    lines = err.strip().splitlines()  # one line, like every other refusal
+    assert len(lines) == 1 and lines[0].startswith("pyfc") and "error:" in lines[0] and "--help" in lines[0], err
 
 
 def test_dt_message_says_why(capsys):

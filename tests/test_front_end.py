@@ -47,14 +47,12 @@ def _cli(capsys, *argv) -> tuple[int, str, str]:
     """rc, stdout, the one stderr line (an error must be exactly one line)."""
     try:
         rc = main(list(argv))
-    except SystemExit as exc:  # argparse: usage, then one error line naming the flag
+    except SystemExit as exc:  # argparse's refusals: one line naming the flag
         rc = exc.code
     out, err = capsys.readouterr()
     assert "Traceback" not in err
     if rc == 2:
         lines = err.strip().splitlines()
-        if lines and lines[0].startswith("usage:"):
-            lines = [x for x in lines if ": error: " in x]
         assert len(lines) == 1, err
         return rc, out, lines[0]
     return rc, out, err

@@ -216,7 +216,7 @@ def test_cli_runs_or_names_the_flag(out_dir, capsys, data):
     argv = data.draw(argvs(out_dir), label="argv")
     try:
         rc = main(argv)
-    except SystemExit as exc:  # argparse: the usage, then one line naming the flag
+    except SystemExit as exc:  # argparse's refusals: one line naming the flag
         rc = exc.code
     out, err = capsys.readouterr()
     event(f"exit {rc}")
@@ -226,8 +226,6 @@ def test_cli_runs_or_names_the_flag(out_dir, capsys, data):
         return
     assert out == "", (argv, out)
     lines = err.strip().splitlines()
-    if lines and lines[0].startswith("usage:"):
-        lines = [x for x in lines if ": error: " in x]
     assert len(lines) == 1, (argv, err)
     line = lines[0]
     named = set(re.findall(r"--[a-z-]+", line)) & FLAG_NAMES or re.search(
