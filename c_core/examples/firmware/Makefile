@@ -13,6 +13,9 @@ CAPS  := -DFC_MAX_ORDER=3 -DFC_MAX_NEIGHBOURS=4 -DFC_MAX_RULES=5 -DFC_QUANT_MAX_
 WARN  := -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Werror
 INC   := -I$(CORE)/include -I$(CORE)/src -I. -I$(B)
 SRCS  := $(sort $(wildcard $(CORE)/src/*.c))
+# every object and program depends on every header: the core is small, and a stale
+# object (an inline function moved into a header) must not survive a pull
+HDRS  := $(wildcard $(CORE)/src/*.h $(CORE)/include/pyfc/*.h)
 
 # ---- target: Cortex-M4F, float, static memory ----
 # The plant model runs on the target too, in the FPU's single precision
@@ -32,18 +35,18 @@ HOST_CFLAGS := -std=c99 -O2 $(CAPS) $(WARN) $(INC)
 .PHONY: all clean
 all: $(B)/fw.elf $(B)/insncount.so $(B)/host_vectors $(B)/host_bench_float $(B)/host_bench_double
 
-$(B)/host_vectors: host_vectors.c fw_config.h $(SRCS)
+$(B)/host_vectors: host_vectors.c fw_config.h $(SRCS) $(HDRS)
 	@mkdir -p $(@D)
 	gcc $(HOST_CFLAGS) -DFC_REAL_FLOAT -DFC_PLANT_FLOAT -o $@ host_vectors.c $(SRCS) -lm
 
 $(B)/fw_vectors.h: $(B)/host_vectors
 	$(B)/host_vectors gen $@ $(TICKS)
 
-$(B)/arm/%.o: $(CORE)/src/%.c
+$(B)/arm/%.o: $(CORE)/src/%.c $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
 
-$(B)/arm/main.o: main.c fw_config.h $(B)/fw_vectors.h
+$(B)/arm/main.o: main.c fw_config.h $(B)/fw_vectors.h $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
 
@@ -54,17 +57,17 @@ $(B)/insncount.so: insncount.c
 	@mkdir -p $(@D)
 	gcc -O2 -shared -fPIC -fvisibility=hidden -Wall -Wextra -o $@ $<
 
-$(B)/host_bench_float: host_bench.c fw_config.h $(SRCS)
+$(B)/host_bench_float: host_bench.c fw_config.h $(SRCS) $(HDRS)
 	@mkdir -p $(@D)
 	gcc $(HOST_CFLAGS) -g -DFC_REAL_FLOAT -DFC_PLANT_FLOAT -o $@ host_bench.c $(SRCS) -lm
-$(B)/host_bench_double: host_bench.c fw_config.h $(SRCS)
+$(B)/host_bench_double: host_bench.c fw_config.h $(SRCS) $(HDRS)
 	@mkdir -p $(@D)
 	gcc $(HOST_CFLAGS) -g -o $@ host_bench.c $(SRCS) -lm
 # the default capacities (FC_MAX_ORDER 4): n4, order4-ring's agent
-$(B)/host_bench_default_double: host_bench.c fw_config.h $(SRCS)
+$(B)/host_bench_default_double: host_bench.c fw_config.h $(SRCS) $(HDRS)
 	@mkdir -p $(@D)
 	gcc $(filter-out $(CAPS),$(HOST_CFLAGS)) -g -o $@ host_bench.c $(SRCS) -lm
-$(B)/host_bench_default_float: host_bench.c fw_config.h $(SRCS)
+$(B)/host_bench_default_float: host_bench.c fw_config.h $(SRCS) $(HDRS)
 	@mkdir -p $(@D)
 	gcc $(filter-out $(CAPS),$(HOST_CFLAGS)) -g -DFC_REAL_FLOAT -DFC_PLANT_FLOAT -o $@ host_bench.c $(SRCS) -lm
 
