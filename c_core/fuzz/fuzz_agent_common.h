@@ -84,4 +84,24 @@ static inline void fz_draw_inputs(fz_reader *r, fz_inputs *in, double scale)
     in->dt = fz_real(r, 1e-4, 0.05);
 }
 
+/* eval, then step, at the same inputs, with every property checked; returns step's status */
+static inline fc_status fz_eval_then_step(fc_agent *a, const fz_inputs *in, fc_real *w, size_t len)
+{
+    static fc_agent before;
+    static fc_agent_output o;
+    before = *a;
+    const fc_status se = fc_agent_eval(a, in->x, in->x_nb, in->a_nb, in->mu, in->yr, w, len, &o);
+    FZ_CHECK(memcmp(a, &before, sizeof *a) == 0, "eval changed the agent");
+    if (se == FC_OK)
+        FZ_CHECK(fz_output_finite(a, &o), "eval FC_OK with a non-finite output");
+    const fc_status ss = fc_agent_step(a, in->x, in->x_nb, in->a_nb, in->mu, in->yr, in->dt, w, len, &o);
+    if (ss != FC_OK) {
+        FZ_CHECK(memcmp(a, &before, sizeof *a) == 0, "step changed the agent on error (%s)", fc_status_name(ss));
+        return ss;
+    }
+    FZ_CHECK(se == FC_OK, "step FC_OK where eval failed (%s)", fc_status_name(se));
+    FZ_CHECK(fz_output_finite(a, &o) && fz_estimates_finite(a), "step FC_OK with a non-finite value");
+    return ss;
+}
+
 #endif /* PYFC_FUZZ_AGENT_COMMON_H */

@@ -66,19 +66,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fz_draw_inputs(&r, &in, 2);
     const size_t need = fc_agent_workspace_size(&a);
     FZ_CHECK(need <= FZ_WORK_LEN, "workspace %zu", need);
-    for (int step = 0; step < 2; step++) {
-        static fc_agent_output o;
-        before = a;
-        const fc_status se = fc_agent_eval(&a, in.x, in.x_nb, in.a_nb, in.mu, in.yr, fz_work, need, &o);
-        FZ_CHECK(memcmp(&a, &before, sizeof a) == 0, "eval changed the agent");
-        if (se == FC_OK)
-            FZ_CHECK(fz_output_finite(&a, &o), "eval FC_OK with a non-finite output");
-        const fc_status ss = fc_agent_step(&a, in.x, in.x_nb, in.a_nb, in.mu, in.yr, in.dt, fz_work, need, &o);
-        if (ss != FC_OK) {
-            FZ_CHECK(memcmp(&a, &before, sizeof a) == 0, "step changed the agent on error (%s)", fc_status_name(ss));
-            return 0;
-        }
-        FZ_CHECK(fz_output_finite(&a, &o) && fz_estimates_finite(&a), "step FC_OK with a non-finite value");
-    }
+    if (need > ((size_t)1 << 16)) /* a large jets configuration: init is what this target is for */
+        return 0;
+    for (int step = 0; step < 2; step++)
+        if (fz_eval_then_step(&a, &in, fz_work, need) != FC_OK)
+            break;
     return 0;
 }

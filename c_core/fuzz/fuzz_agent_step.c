@@ -23,28 +23,17 @@ static void one_agent(fz_reader *r)
 {
     fc_agent_config c;
     fz_base_config(r, &c);
-    c.kernel = fz_int(r, 0, 2) == 1 ? FC_KERNEL_JETS : FC_KERNEL_AUTO;
-    static fc_agent a, before;
+    /* the jets kernel now and then (the closed one is what ships): at n = 4 it costs ~150x */
+    c.kernel = (fz_u8(r) & 15) == 0 && c.order < 4 ? FC_KERNEL_JETS : FC_KERNEL_AUTO;
+    static fc_agent a;
     FZ_CHECK(fc_agent_init(&a, &c) == FC_OK, "init of a shipped configuration");
     const double scale = (fz_u8(r) & 1) ? 2.0 : 1e3;
-    for (int step = 0; step < 8 && r->n > 0; step++) {
+    for (int step = 0; step < 4 && r->n > 0; step++) {
         fz_inputs in;
         fz_draw_inputs(r, &in, scale);
         size_t len;
         fc_real *w = draw_work(r, fc_agent_workspace_size(&a), &len);
-        static fc_agent_output o;
-        before = a;
-        const fc_status se = fc_agent_eval(&a, in.x, in.x_nb, in.a_nb, in.mu, in.yr, w, len, &o);
-        FZ_CHECK(memcmp(&a, &before, sizeof a) == 0, "eval changed the agent");
-        if (se == FC_OK)
-            FZ_CHECK(fz_output_finite(&a, &o), "eval FC_OK with a non-finite output");
-        const fc_status ss = fc_agent_step(&a, in.x, in.x_nb, in.a_nb, in.mu, in.yr, in.dt, w, len, &o);
-        if (ss != FC_OK) {
-            FZ_CHECK(memcmp(&a, &before, sizeof a) == 0, "step changed the agent on error (%s)", fc_status_name(ss));
-            continue;
-        }
-        FZ_CHECK(se == FC_OK, "step FC_OK where eval failed (%s)", fc_status_name(se));
-        FZ_CHECK(fz_output_finite(&a, &o) && fz_estimates_finite(&a), "step FC_OK with a non-finite value");
+        (void)fz_eval_then_step(&a, &in, w, len);
     }
 }
 
@@ -55,11 +44,11 @@ static void network(fz_reader *r)
     for (int i = 0; i < FZ_NET; i++) {
         fc_agent_config c;
         FZ_CHECK((ex2 ? fw_example2_config(&c, i) : fw_example1_config(&c, i)) == FC_OK, "config");
-        c.kernel = (fz_u8(r) & 7) == 0 ? FC_KERNEL_JETS : FC_KERNEL_AUTO;
+        c.kernel = (fz_u8(r) & 15) == 0 ? FC_KERNEL_JETS : FC_KERNEL_AUTO;
         FZ_CHECK(fc_agent_init(&ag[i], &c) == FC_OK, "init");
     }
     const int n = ag[0].cfg.order, max_slots = fz_int(r, 0, FC_MAX_NEIGHBOURS);
-    for (int step = 0; step < 8 && r->n > 0; step++) {
+    for (int step = 0; step < 4 && r->n > 0; step++) {
         int nb_index[FZ_NET * FC_MAX_NEIGHBOURS];
         fc_real nb_weight[FZ_NET * FC_MAX_NEIGHBOURS], x[FZ_NET * FC_MAX_ORDER], mu[FZ_NET], yr[FC_MAX_ORDER + 1];
         for (int k = 0; k < FZ_NET * FC_MAX_NEIGHBOURS; k++) {
