@@ -315,3 +315,28 @@ def test_reset_forgets_the_state():
     assert q.last_code == 0
     u = np.array([0.15, 0.12, -0.3, 0.05])
     np.testing.assert_array_equal(q.run(u), fresh.run(u))
+
+
+# ------------------------------------------------- gaps the mutation run found (docs/mutation.md)
+
+@pytest.mark.parametrize("real", ["float64", "float32"])
+def test_run_is_step_by_step_in_the_quantizers_arithmetic(real):
+    # run hands the C core a buffer of the backend's scalar: float32 bytes for float32
+    u = walk(3, amplitude=2.0)
+    q_run, q_step = (Quantizer("hysteresis", 0.01, delta=0.2, real=real) for _ in range(2))
+    out = q_run.run(u)
+    assert out.dtype == (np.float32 if real == "float32" else np.float64)
+    want = np.array([q_step.step(float(np.float32(x)) if real == "float32" else x) for x in u], dtype=out.dtype)
+    np.testing.assert_array_equal(out, want)
+    assert q_run.last_code == q_step.last_code
+
+
+def test_run_refuses_an_array_that_is_not_a_sequence():
+    with pytest.raises(ValueError, match="u"):
+        Quantizer("log", 0.01, rho=0.5).run(np.ones((2, 2)))
+
+
+@pytest.mark.parametrize("n", [2**31, -2**31, 2**63])
+def test_n_levels_beyond_a_c_int_is_a_value_error(n):
+    with pytest.raises(ValueError, match="n_levels must be in 1"):
+        Quantizer("log", 0.01, rho=0.5, n_levels=n)

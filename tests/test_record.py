@@ -410,3 +410,35 @@ def test_the_summary_keys_are_the_documented_ones():
     assert {"scenario", "quantizer", "dt", "steps", "agents", "total_jumps", "bounded", "steady_jumps_per_s",
             "tail_window_s", "drift_window_s"} <= set(s)
     assert (s["scenario"], s["quantizer"], s["dt"], s["steps"]) == ("known", "hysteresis", 0.01, 100)
+
+
+# ------------------------------------------------- gaps the mutation run found (docs/mutation.md)
+
+def stopped_with_control(s, stop_at):
+    """Metrics of a 100-tick run of one agent stopped after stop_at ticks, its control s."""
+    d = 100
+    x = np.zeros((d, 1, 2))
+    x[:, 0, 0] = 2.0
+    u = np.asarray(s, dtype=float)[:, None]
+    rec = Recorder(scenario="stop", quantizer="none", dt=0.01, steps=d, x0=np.array([[2.0, 0.0]]),
+                   yr_of=lambda t: np.full(len(t), 2.0))
+    feed(rec, (x[:stop_at], u[:stop_at], u[:stop_at]), [stop_at])
+    return rec.finish("stopped").metrics()["agents"][0]
+
+
+def test_a_run_stopped_after_two_ticks_counts_a_jump_at_tick_1():
+    # done = 2: the tail starts at tick 1, and the jump from tick 0 to tick 1 is in it
+    s = np.zeros(100)
+    s[1:] = 1.0
+    a = stopped_with_control(s, 2)
+    assert a["jumps"] == 1
+    assert a["steady_jumps_per_s"] == pytest.approx(1 / 0.01, rel=1e-12)
+
+
+@pytest.mark.parametrize("size, jumps", [(1e-6, 0), (2e-6, 1)])
+def test_a_stopped_runs_jump_is_a_change_above_the_threshold(size, jumps):
+    s = np.zeros(100)
+    s[45:] = size  # exactly the threshold (1e-6) is not a jump
+    a = stopped_with_control(s, 50)
+    assert a["jumps"] == jumps
+    assert a["steady_jumps_per_s"] == pytest.approx(jumps / (0.01 * (50 - 45)), rel=1e-12)

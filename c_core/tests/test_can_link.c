@@ -246,6 +246,40 @@ static void test_reference_table(void)
     CHECK(lt.stats.accepted == 0 && lt.tick[0] == FC_CAN_LINK_NEVER);
 }
 
+/* The edges the mutation run found untested (docs/mutation.md): an exact repeat of
+ * the tick already taken, the shortest timeout, and the largest tick. */
+static void test_edges(void)
+{
+    const fc_can_codec c = codec_of(2);
+    fc_can_link lt;
+    fc_real x[4], a[2];
+    long age[2];
+    const fc_real x2[2] = {R(0.25), R(-0.5)};
+    /* a frame of tick 5, taken at 5, arriving again at 5: stale, not a new state */
+    CHECK(link_of(&lt, &c, 10) == FC_OK);
+    fc_can_message m = state_msg(&c, 2, 0, x2, 5);
+    CHECK(fc_can_link_accept(&lt, &m, 5) == FC_CAN_LINK_ACCEPTED);
+    CHECK(fc_can_link_snapshot(&lt, 5, x, a, age) == FC_OK && age[0] == 0);
+    const long stale = lt.stats.stale;
+    CHECK(fc_can_link_accept(&lt, &m, 5) == FC_CAN_LINK_STALE && lt.stats.stale == stale + 1);
+    CHECK(fc_can_link_accept(&lt, &m, 6) == FC_CAN_LINK_STALE && lt.stats.stale == stale + 2);
+    /* timeout = 1: one tick without a new state is still alive, two are lost */
+    CHECK(link_of(&lt, &c, 1) == FC_OK);
+    m = state_msg(&c, 2, 0, x2, 5);
+    CHECK(fc_can_link_accept(&lt, &m, 5) == FC_CAN_LINK_ACCEPTED);
+    CHECK(fc_can_link_snapshot(&lt, 5, x, a, age) == FC_OK && a[0] == R(1));
+    CHECK(fc_can_link_snapshot(&lt, 6, x, a, age) == FC_OK && a[0] == R(1) && age[0] == 1);
+    CHECK(fc_can_link_snapshot(&lt, 7, x, a, age) == FC_OK && a[0] == R(0) && lt.stats.lost_events == 1);
+    /* the largest tick is still a tick: its ages fit in a long (a slot never heard
+     * is FC_CAN_LINK_TICK_MAX - FC_CAN_LINK_NEVER = LONG_MAX - 1 old) */
+    CHECK(link_of(&lt, &c, 10) == FC_OK);
+    CHECK(fc_can_link_snapshot(&lt, FC_CAN_LINK_TICK_MAX, x, a, age) == FC_OK);
+    CHECK(age[1] == LONG_MAX - 1 && a[1] == R(0));
+    CHECK(fc_can_link_snapshot(&lt, FC_CAN_LINK_TICK_MAX + 1L, x, a, age) == FC_E_CAN_TICK);
+    m = state_msg(&c, 3, 0, x2, FC_CAN_LINK_TICK_MAX);
+    CHECK(fc_can_link_accept(&lt, &m, FC_CAN_LINK_TICK_MAX) == FC_CAN_LINK_ACCEPTED);
+}
+
 int main(void)
 {
     RUN(test_init_refusals);
@@ -254,5 +288,6 @@ int main(void)
     RUN(test_two_part_states_and_lockstep);
     RUN(test_bounded_pending_replaces_the_oldest);
     RUN(test_reference_table);
+    RUN(test_edges);
     return tu_summary();
 }
