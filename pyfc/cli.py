@@ -429,7 +429,8 @@ def cmd_sil(args) -> int:
         bar = Progress(steps)
         try:
             result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, _link(args),
-                                    _faults(args), wait=args.wait, progress=bar, real=args.real)
+                                    _faults(args), wait=args.wait, progress=bar, real=args.real,
+                                    master_loss=args.master_loss)
         finally:
             bar.close()
         return _report(sc, result, stats, args, args.dt or sc.dt, out,
@@ -523,6 +524,9 @@ def build_parser() -> argparse.ArgumentParser:
     sil.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
     sil.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu (theta and lam stay in the agents)")
     sil.add_argument("--wait", type=_positive, default=2.0, help="s to wait for a tick's frames (lockstep)")
+    sil.add_argument("--master-loss", type=_probability, default=0.0, metavar="P",
+                     help="drop each SYNC and reference frame of the master with probability P (seeded by "
+                          "--seed); an agent that misses a SYNC rejoins at the next one")
     bus_options(sil)
     sil.set_defaults(func=cmd_sil)
     c = sub.add_parser("compare", help="run all three quantizers; the paper's Table 1/2 beside ours")

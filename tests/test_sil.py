@@ -76,6 +76,43 @@ def test_sil_with_can_fd_frames_over_udp_multicast_is_bit_identical(netns_run, v
     assert_identical(SimpleNamespace(**sil), virtual_run_fd[0])
 
 
+def dropped_syncs(seed: int, loss: float, steps: int, frames_per_tick: int) -> list[int]:
+    """The ticks whose SYNC the master's faults drop: its stream (seed, agent 0) draws once per
+    frame, SYNC first, while nothing but loss is faulted (pyfc/can/faults.py)."""
+    from pyfc._core import ffi, lib
+    from pyfc.can.faults import rng
+    r, rates, d = rng(seed, 0), Faults(loss=loss).rates(), ffi.new("pyfc_fault_draw *")
+    out = []
+    for k in range(steps):
+        for f in range(frames_per_tick):
+            lib.pyfc_faults_draw(r, rates, 8, d)
+            if f == 0 and d.dropped:
+                out.append(k)
+    return out
+
+
+def test_sil_recovers_from_lost_syncs_and_frames(netns_run, tmp_path):
+    """1 % loss on every agent's frames and 2 % on the master's (SYNC and reference): no deadlock,
+    even when the last tick's SYNC is lost; every agent counts exactly the SYNCs the master's
+    fault stream dropped, and the loop stays bounded."""
+    steps, loss = 150, 0.02
+    n_ref = Codec(2, LinkConfig().encoding(scenario.load("example1"))).reference_parts
+    seed = next(s for s in range(1000) if (lost := dropped_syncs(s, loss, steps, 1 + n_ref))
+                and lost[-1] == steps - 1 and len(lost) >= 2)
+    lost = dropped_syncs(seed, loss, steps, 1 + n_ref)
+    out = netns_run([sys.executable, "-m", "pyfc.cli", "sil", "example1", "--bus", "udp_multicast",
+                     "--duration", str(steps * DT), "--wait", "0.5", "--loss", "0.01", "--master-loss", str(loss),
+                     "--seed", str(seed), "--json"], cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    assert "failure" not in m and m["steps"] == steps and m["bounded"]
+    fr = m["bus"]["frames"]
+    assert fr["master_dropped"] >= len(lost) and fr["master_sent"] == steps * (1 + n_ref)
+    for a in fr["agents"]:
+        assert a["rx"]["lost_sync_ticks"] == len(lost), (a["agent"], lost)
+        assert a["tx"]["dropped"] > 0 or a["tx"]["sent"] > 0
+
+
 @pytest.mark.vcan
 def test_sil_with_can_fd_frames_over_vcan0_is_bit_identical(vcan0_fd, virtual_run_fd):
     result, stats = run_sil("example2", f"socketcan:{vcan0_fd}", None, FD_DURATION, None, LinkConfig(), Faults(),
@@ -135,7 +172,8 @@ def test_candump_log_of_a_run_decodes_with_cantools(vcan0, tmp_path):
     assert decoded.returncode == 0, decoded.stderr
     lines = decoded.stdout.splitlines()
     for name in ("SYNC", "REFERENCE_0", "STATE_1_0", "STATE_2_0", "STATE_3_0"):
-        assert sum(name + "(" in line for line in lines) == 20, name
+        # 20 ticks; the master closes the run with one more SYNC (pyfc/can/sil.py)
+        assert sum(name + "(" in line for line in lines) == 20 + (name == "SYNC"), name
     # the first state of agent 1 is its initial state (0.6, 0.45), to half an lsb
     first = next(line for line in lines if "STATE_1_0(" in line)
     x1, x2 = (float(re.search(rf"{k}: ([-0-9.e]+)", first).group(1)) for k in ("x1", "x2"))

@@ -8,9 +8,15 @@ from .codec import Codec
 
 
 class Master:
-    def __init__(self, sc, bus: can.BusABC, codec: Codec):
+    def __init__(self, sc, bus: can.BusABC, codec: Codec, loss: float = 0.0, seed: int = 0):
+        """loss: the probability that a frame of the master's (SYNC, reference) is dropped
+        (the SIL's --master-loss), drawn from the fault stream of agent id 0 (pyfc.can.faults)."""
         self.sc, self.bus, self.codec = sc, bus, codec
         self.sent = 0
+        self.tx = None
+        if loss > 0:
+            from .faults import Faults, Transmitter
+            self.tx = Transmitter(0, Faults(loss=loss, seed=seed).validate(), bus)
 
     @property
     def out_of_range(self) -> int:
@@ -19,9 +25,22 @@ class Master:
 
     def tick(self, k: int, dt: float) -> None:
         frames = [self.codec.sync(k)] + self.codec.reference(self.sc.reference.derivatives(k * dt, self.sc.order), k)
-        for m in frames:
-            self.bus.send(m)
+        if self.tx is not None:
+            self.tx.send(frames, k, k * dt)
+        else:
+            for m in frames:
+                self.bus.send(m)
         self.sent += len(frames)
+
+    @property
+    def dropped(self) -> int:
+        """Frames of the master's its faults dropped."""
+        return 0 if self.tx is None else self.tx.stats["dropped"]
+
+    def close(self, steps: int) -> None:
+        """SYNC(steps), never faulted: an agent whose last SYNC was lost learns that the run
+        has moved past it and finishes (not counted in `sent`)."""
+        self.bus.send(self.codec.sync(steps))
 
 
 def assemble(sc, nodes_x: list[np.ndarray], nodes_u: list[np.ndarray], nodes_qu: list[np.ndarray], steps: int,

@@ -68,7 +68,8 @@ def node_stats(agent: int, tx: dict, rx: dict, links, reference) -> dict:
     ref = link_stats(reference)
     rx = {"frames": rx["frames"], **routing_stats(links), "sync": rx["sync"], "reference": ref["accepted"],
           "stale_reference": ref["stale"], "reference_out_of_range": ref["out_of_range"],
-          "FC_E_CAN_CRC": rx["FC_E_CAN_CRC"], "FC_E_CAN_DLC": rx["FC_E_CAN_DLC"], "FC_E_CAN_ID": rx["FC_E_CAN_ID"]}
+          "FC_E_CAN_CRC": rx["FC_E_CAN_CRC"], "FC_E_CAN_DLC": rx["FC_E_CAN_DLC"], "FC_E_CAN_ID": rx["FC_E_CAN_ID"],
+          "lost_sync_ticks": rx.get("lost_sync_ticks", 0)}  # the SIL's agents only (pyfc/can/sil.py)
     return {"agent": agent, "tx": dict(tx), "rx": rx, "links": link_stats(links)}
 
 

@@ -8,6 +8,13 @@ neighbours' states of tick k and, if pinned, the reference, then steps its
 controller and plant. With no frame lost the result is bit-for-bit the
 in-process `pyfc run --bus virtual`.
 
+A SYNC can be lost (a busy bus, or `--master-loss`). An agent still waiting for
+SYNC(k) when a later SYNC arrives steps tick k with what it has received, without
+sending (its neighbours' link tables age its last state, and drop it after the
+timeout), counts the tick in rx.lost_sync_ticks and joins again at the SYNC it
+saw. The master ends with an unfaulted SYNC(steps), so that an agent whose last
+SYNC was lost finishes too.
+
     python -m pyfc.can.sil agent CONFIG.json     (started by the master)
 """
 from __future__ import annotations
@@ -51,6 +58,7 @@ def agent_main(path: str) -> int:
     print("ready", flush=True)
     synced: set[int] = set()
     failure = None
+    lost_syncs = 0
     last_heard = time.monotonic()
     try:
         for k in range(steps):
@@ -59,6 +67,12 @@ def agent_main(path: str) -> int:
                 if k in synced and deadline is None:
                     node.transmit(k)
                     deadline = time.monotonic() + wait
+                if deadline is None and synced and max(synced) > k:
+                    # SYNC(k) was lost and the master has moved on: tick k runs on what
+                    # arrived, unsent (the neighbours' links age this agent's state), and
+                    # the agent joins again at the next SYNC it saw
+                    lost_syncs += 1
+                    break
                 if deadline is not None and (node.has_all(k) or time.monotonic() > deadline):
                     break
                 m = bus.recv(timeout=0.05 if deadline is not None else 5.0)
@@ -68,22 +82,28 @@ def agent_main(path: str) -> int:
                     continue
                 last_heard = time.monotonic()
                 d = node.absorb(m, k)
-                if d is not None and d.kind == "sync":
-                    synced.add(counter_tick(d.counter, k + 1))
+                if d is not None and d.kind == "sync":  # the master may be ahead of this agent
+                    synced.add(counter_tick(d.counter, k + 128))
             node.step(k)
+            synced = {j for j in synced if j > k}
     except Exception as exc:  # reported to the master in the record
         failure = f"agent {node.id} at tick {k}: {exc}"
     finally:
         bus.shutdown()
-    np.savez(cfg["out"], X=node.X, U=node.U, QU=node.QU,
-             stats=json.dumps(node.stats()), failure=json.dumps(failure))
+    node.rx["lost_sync_ticks"] = lost_syncs
+    stats = node.stats()
+    np.savez(cfg["out"], X=node.X, U=node.U, QU=node.QU, stats=json.dumps(stats), failure=json.dumps(failure))
     return 0
 
 
 # ------------------------------------------------------------------ master side
 def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float | None, dt: float | None,
-            link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64"):
-    """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32."""
+            link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64",
+            master_loss: float = 0.0):
+    """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32.
+    master_loss: the probability that each SYNC or reference frame is dropped (seeded by faults.seed)."""
+    if not 0.0 <= master_loss <= 1.0:
+        raise ValueError(f"master_loss must be a probability in [0, 1], got {master_loss}")
     if os.path.exists(scenario):  # a file: the agents run elsewhere
         scenario = os.path.abspath(scenario)
     sc = _scenario({"scenario": scenario, "quantizer": quantizer, "real": _backend.check_real(real)})
@@ -118,7 +138,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
             line = p.stdout.readline().strip()
             if line != "ready":
                 raise RuntimeError(f"an agent process failed to start (said {line!r})")
-        master = Master(sc, bus, codec)
+        master = Master(sc, bus, codec, master_loss, faults.seed)
         n_parts = codec.state_parts
         seen = {"frames": 0, "missing_ticks": 0}
         every = max(1, steps // 200)
@@ -144,6 +164,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
                 seen["missing_ticks"] += 1
             if progress is not None and k % every == 0:
                 progress(k)
+        master.close(steps)
         for p in procs:
             p.wait(timeout=60 + 2 * wait)
         recs = [np.load(os.path.join(work, f"agent{i + 1}.npz")) for i in range(sc.n_agents)]
@@ -151,7 +172,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
         failure = next((f for f in failures if f), None)
         result = assemble(sc, [r["X"] for r in recs], [r["U"] for r in recs], [r["QU"] for r in recs], steps, dt,
                           sc.configs[0].quantizer.kind, failure)
-        stats = {"master_sent": master.sent, "master_out_of_range": master.out_of_range,
+        stats = {"master_sent": master.sent, "master_dropped": master.dropped, "master_out_of_range": master.out_of_range,
                  "master_received": seen["frames"],
                  "ticks_with_missing_states": seen["missing_ticks"],
                  "agents": [json.loads(str(r["stats"])) for r in recs]}
