@@ -210,3 +210,46 @@ def test_candump_shows_the_agents_frames(vcan0, tmp_path):
     assert result.failure is None
     ids = {line.split()[2].split("#")[0] for line in text.splitlines() if "#" in line}
     assert {"080", "0F0", "101", "102", "103"} <= ids
+
+
+# ------------------------------------------------------------ a bus that is not ours alone (issue 12)
+
+def _flooded_sil(vcan0, cangen_args, duration):
+    """run_sil on vcan0 while cangen sends its frames; returns (result, stats)."""
+    if shutil.which("cangen") is None:
+        pytest.skip("cangen not installed (can-utils)")
+    gen = subprocess.Popen(["cangen", vcan0, *cangen_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.3)
+        assert gen.poll() is None, "cangen did not start"
+        return run_sil("example1", f"socketcan:{vcan0}", None, duration, None, LinkConfig(), Faults(), wait=2.0)
+    finally:
+        gen.terminate()
+        gen.wait(timeout=10)
+
+
+@pytest.mark.vcan
+def test_sil_under_a_foreign_flood_finishes_and_counts_it(vcan0):
+    """cangen floods an ID outside the protocol (0x7FF, one frame per ms): the SIL's SocketCAN
+    acceptance filter keeps it out of every process, so nothing is lost and the run is bit for bit
+    the clean one."""
+    steps = 50
+    result, stats = _flooded_sil(vcan0, ["-g", "1", "-I", "7FF", "-L", "8"], steps * DT)
+    assert result.failure is None and result.metrics()["bounded"]
+    assert stats["ticks_with_missing_states"] == 0
+    rx = [(a["rx"]["lost_sync_ticks"], a["rx"]["FC_E_CAN_ID"]) for a in stats["agents"]]
+    # (a few flood frames may reach a socket between its bind and its filter: counted, and harmless)
+    assert all(lost == 0 and foreign < 50 for lost, foreign in rx), rx
+    clean = run_virtual(scenario.load("example1"), steps, DT, LinkConfig(), Faults())[0]
+    assert_identical(result, clean)
+
+
+@pytest.mark.vcan
+def test_sil_with_random_payloads_on_a_used_id_finishes(vcan0):
+    """cangen sends random payloads on agent 1's state ID (0x101): their CRCs fail and are counted
+    (FC_E_CAN_CRC) by the agents that listen to agent 1, and the run finishes. (One payload in 256
+    passes the public CRC-8 and may be used, or end the run early: without authentication that
+    is the pre-emption weakness docs/can.md states; here only the finish is asserted.)"""
+    result, stats = _flooded_sil(vcan0, ["-g", "5", "-I", "101", "-L", "8", "-D", "r"], 50 * DT)
+    assert result is not None and len(stats["agents"]) == 3
+    assert sum(a["rx"]["FC_E_CAN_CRC"] for a in stats["agents"]) > 0, stats["agents"]

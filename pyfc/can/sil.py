@@ -53,7 +53,7 @@ def agent_main(path: str) -> int:
     steps, dt, wait = cfg["steps"], cfg["dt"], cfg["wait"]
     link = LinkConfig(**cfg["link"])
     real = cfg.get("real", "float64")
-    bus = open_bus(cfg["bus"], fd=Codec(sc.order, link.encoding(sc)).fd)
+    bus = open_bus(cfg["bus"], fd=Codec(sc.order, link.encoding(sc)).fd, protocol_only=True)
     node = Node(sc, cfg["index"], bus, link, Faults(**cfg["faults"]).validate(), steps, dt, real=real)
     print("ready", flush=True)
     synced: set[int] = set()
@@ -80,8 +80,9 @@ def agent_main(path: str) -> int:
                     if deadline is None and time.monotonic() - last_heard > MASTER_SILENCE_S:
                         raise TimeoutError(f"nothing from the master for {MASTER_SILENCE_S:g} s")
                     continue
-                last_heard = time.monotonic()
                 d = node.absorb(m, k)
+                if d is not None and d.kind in ("sync", "reference"):  # the master, not anyone's traffic
+                    last_heard = time.monotonic()
                 if d is not None and d.kind == "sync":  # the master may be ahead of this agent
                     synced.add(counter_tick(d.counter, k + 128))
             node.step(k)
@@ -119,7 +120,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
     if kind == "udp_multicast" and "@" not in bus_spec:  # a port of our own, so runs do not mix
         bus_spec = f"udp_multicast:{kw['channel']}@{random.randint(20000, 60000)}"
     codec = Codec(sc.order, link.encoding(sc), real)  # the master encodes in the agents' arithmetic
-    bus = open_bus(bus_spec, fd=codec.fd)
+    bus = open_bus(bus_spec, fd=codec.fd, protocol_only=True)
     work = tempfile.mkdtemp(prefix="pyfc-sil-")
     procs = []
     try:

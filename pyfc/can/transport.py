@@ -31,10 +31,21 @@ def parse(spec: str) -> tuple[str, dict]:
     raise ValueError(f"--bus must be virtual[:CHANNEL], socketcan:IF or udp_multicast[:GROUP][@PORT], got {spec!r}")
 
 
-def open_bus(spec: str, fd: bool = False) -> can.BusABC:
+# the protocol's IDs (fc_can.h): SYNC 0x080, the reference 0x0F0-0x0F1, the states 0x100-0x1FF
+PROTOCOL_FILTERS = [{"can_id": 0x080, "can_mask": 0x7FF, "extended": False},
+                    {"can_id": 0x0F0, "can_mask": 0x7FE, "extended": False},
+                    {"can_id": 0x100, "can_mask": 0x700, "extended": False}]
+
+
+def open_bus(spec: str, fd: bool = False, protocol_only: bool = False) -> can.BusABC:
     """fd: CAN FD frames too (socketcan: fd=True, the interface needs MTU 72; udp_multicast carries
-    them always; the virtual bus is told its protocol)."""
+    them always; the virtual bus is told its protocol). protocol_only: on SocketCAN, the kernel's
+    acceptance filter passes only the protocol's IDs, as a CAN controller's filter would, so that
+    another node's traffic costs the process nothing (and is not counted); elsewhere every frame
+    is read and the frames outside the protocol are counted as FC_E_CAN_ID."""
     interface, kwargs = parse(spec)
+    if interface == "socketcan" and protocol_only:
+        kwargs["can_filters"] = PROTOCOL_FILTERS
     if interface == "socketcan" and fd:
         kwargs["fd"] = True
     elif interface == "virtual":
