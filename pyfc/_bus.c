@@ -192,7 +192,7 @@ static void node_absorb(pyfc_bus_node *nd, const pyfc_bus_slot *s, long tick)
 int pyfc_bus_run(pyfc_bus_net *net, pyfc_bus_node *nodes, fc_agent *agents, const fc_plant *plant,
                  const fc_real *yr, long yr_stride, long first_tick, long ticks, pyfc_bus_slot *bus_slots,
                  int bus_len, fc_real *work, size_t work_len, fc_plant_real *plant_work, size_t plant_work_len,
-                 fc_real *u, fc_real *qu, const pyfc_bus_record *rec, long *ticks_done, int *failed, int *stage)
+                 fc_real *u, fc_real *qu, const pyfc_sim_record *rec, long *ticks_done, int *failed, int *stage)
 {
     if (ticks_done)
         *ticks_done = 0;
@@ -295,17 +295,10 @@ int pyfc_bus_run(pyfc_bus_net *net, pyfc_bus_node *nodes, fc_agent *agents, cons
                     rec->u[row] = (double)u[i];
                 if (rec->qu)
                     rec->qu[row] = (double)qu[i];
-                for (int l = 0; l < order; l++) {
-                    if (rec->x)
-                        rec->x[row * (size_t)order + (size_t)l] = (double)nodes[i].x[l];
-                    if (rec->lambda)
-                        rec->lambda[row * (size_t)order + (size_t)l] = (double)agents[i].lambda[l];
-                    if (rec->theta)
-                        for (int m = 0; m < rec->rules; m++)
-                            rec->theta[(row * (size_t)order + (size_t)l) * (size_t)rec->rules + (size_t)m] =
-                                (double)agents[i].theta[l][m];
-                }
+                for (int l = 0; rec->x && l < order; l++)
+                    rec->x[row * (size_t)order + (size_t)l] = (double)nodes[i].x[l];
             }
+            pyfc_sim_record_estimates(agents, N, order, rec, k);
         }
         if (ticks_done)
             *ticks_done = k + 1;

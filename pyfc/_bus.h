@@ -13,6 +13,7 @@
 
 #ifndef PYFC_BUS_CDEF
 #include "pyfc/fc.h"
+#include "_sim.h" /* pyfc_sim_record (in the cdef, _sim.h's declarations come first) */
 #endif
 
 /* ---- the random draws: PCG32 (M. E. O'Neill, pcg-random.org, pcg32_random_r,
@@ -114,16 +115,8 @@ typedef struct {
     fc_can_message msg;
 } pyfc_bus_slot;
 
-/* What a call records, row k for its k-th tick (pyfc/record.py's Chunk layout), in
- * double whatever fc_real is (as _sim.h's record); any pointer may be NULL. */
-typedef struct {
-    double *x;      /* ticks x n_agents x order: the plant's state after the tick */
-    double *u;      /* ticks x n_agents */
-    double *qu;     /* ticks x n_agents */
-    double *theta;  /* ticks x n_agents x order x rules: theta_{i,q} after the tick */
-    double *lambda; /* ticks x n_agents x order */
-    int rules;      /* theta columns recorded per step (<= FC_MAX_RULES) */
-} pyfc_bus_record;
+/* What a call records, row k for its k-th tick (pyfc/record.py's Chunk layout): _sim.h's
+ * pyfc_sim_record, any pointer NULL. */
 
 /* `ticks` control periods from tick first_tick. Per tick, as pyfc/can/inprocess.py:
  *   the master: SYNC, then the reference frames of yr + k * yr_stride;
@@ -141,6 +134,6 @@ typedef struct {
 int pyfc_bus_run(pyfc_bus_net *net, pyfc_bus_node *nodes, fc_agent *agents, const fc_plant *plant,
                  const fc_real *yr, long yr_stride, long first_tick, long ticks, pyfc_bus_slot *bus,
                  int bus_len, fc_real *work, size_t work_len, fc_plant_real *plant_work, size_t plant_work_len,
-                 fc_real *u, fc_real *qu, const pyfc_bus_record *rec, long *ticks_done, int *failed, int *stage);
+                 fc_real *u, fc_real *qu, const pyfc_sim_record *rec, long *ticks_done, int *failed, int *stage);
 
 #endif /* PYFC_BUS_H */

@@ -3,8 +3,7 @@
 
 #include "_sim.h"
 
-/* theta and lambda of every agent into row `row` of the record */
-static void record_estimates(const fc_agent *agents, int n, int order, const pyfc_sim_record *rec, long row)
+void pyfc_sim_record_estimates(const fc_agent *agents, int n, int order, const pyfc_sim_record *rec, long row)
 {
     const size_t per_agent = (size_t)order * (size_t)rec->rules;
     for (int i = 0; i < n; i++) {
@@ -78,7 +77,7 @@ int pyfc_sim_run(fc_agent *agents, int n, int max_slots, const int *nb_index, co
             if (rec->x)
                 for (size_t j = 0; j < m; j++)
                     rec->x[(size_t)k * m + j] = (double)x[j];
-            record_estimates(agents, n, order, rec, k);
+            pyfc_sim_record_estimates(agents, n, order, rec, k);
         }
         if (ticks_done)
             *ticks_done = k + 1;

@@ -28,6 +28,10 @@ typedef struct {
     int rules;      /* theta columns recorded per step (<= FC_MAX_RULES) */
 } pyfc_sim_record;
 
+/* theta and lambda of n agents into row `row` of rec (rec->theta, rec->lambda may be NULL);
+ * the record of both loops, _sim.c's and _bus.c's. */
+void pyfc_sim_record_estimates(const fc_agent *agents, int n, int order, const pyfc_sim_record *rec, long row);
+
 /* `ticks` control periods from tick first_tick:
  *   t = tick * dt;  x_meas = (fc_real)x;  fc_network_step(..., x_meas, ...);
  *   fc_plant_rk4(plant, n, t, dt, substeps, x, (fc_plant_real)qu, ...)

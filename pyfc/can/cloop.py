@@ -85,7 +85,7 @@ class CodecLoop:
         self._c = [be.buffer(self.work), ffi.from_buffer("fc_plant_real[]", self.plant_work), be.buffer(self.u),
                    be.buffer(self.qu)]
         self._done, self._failed, self._stage = ffi.new("long *"), ffi.new("int *"), ffi.new("int *")
-        self.rec = ffi.new("pyfc_bus_record *")
+        self.rec = ffi.new("pyfc_sim_record *")
 
     def run(self, yr: np.ndarray, stride: int, first: int, count: int, buf=None, x=True):
         """Ticks first..first+count-1 into the rows of `buf` (a pyfc.record.Chunk of float64 rows, or
