@@ -56,27 +56,31 @@ def cells(scenarios=SCENARIOS, reals=REALS, transports=TRANSPORTS) -> list[Cell]
     return [Cell(s, r, t) for s in scenarios for r in reals for t in transports]
 
 
-def run_cell(cell: Cell, seconds: float) -> dict:
-    """The cell's JSON metrics plus exit status, wall time and the child's own peak RSS."""
+def measure(argv: list[str]) -> tuple[int, str, str, float, float]:
+    """(exit code, stdout, stderr, the child's own peak RSS in MB (10^6 bytes), wall s) of one command,
+    run from a neutral folder: a source checkout in the cwd would shadow the installed package."""
     import tempfile
 
-    # from a neutral folder: a source checkout in the cwd would shadow the installed package
-    with tempfile.TemporaryDirectory(prefix="pyfc-matrix-") as tmp, \
+    with tempfile.TemporaryDirectory(prefix="pyfc-measure-") as tmp, \
             open(os.path.join(tmp, "out"), "w+") as out, open(os.path.join(tmp, "err"), "w+") as err:
         t0 = time.monotonic()
-        proc = subprocess.Popen(cell.command(seconds), stdout=out, stderr=err, cwd=tmp)
-        _, status, usage = os.wait4(proc.pid, 0)
+        proc = subprocess.Popen(argv, stdout=out, stderr=err, cwd=tmp)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's rusage alone
         wall = time.monotonic() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0)
         err.seek(0)
-        text, errors = out.read(), err.read()
+        return os.waitstatus_to_exitcode(status), out.read(), err.read(), usage.ru_maxrss * 1024 / 1e6, wall
+
+
+def run_cell(cell: Cell, seconds: float) -> dict:
+    """The cell's JSON metrics plus exit status, wall time and the child's own peak RSS."""
+    rc, text, errors, rss, wall = measure(cell.command(seconds))
     try:
         metrics = json.loads(text) if text.strip() else None
     except json.JSONDecodeError:
         metrics = None
     return {"cell": cell.name, "scenario": cell.scenario, "real": cell.real, "transport": cell.transport,
-            "seconds": seconds, "exit": proc.returncode, "wall_s": wall, "max_rss_mb": usage.ru_maxrss * 1024 / 1e6,
+            "seconds": seconds, "exit": rc, "wall_s": wall, "max_rss_mb": rss,
             "metrics": metrics, "stderr": errors.strip()[-2000:]}
 
 

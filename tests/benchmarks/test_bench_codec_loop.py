@@ -9,15 +9,12 @@ the C loop (`--bus codec`, pyfc.can.cloop.run_codec), with 1 % of the state fram
     pytest tests/benchmarks/test_bench_codec_loop.py --benchmark-only
 """
 import json
-import os
 import shutil
-import subprocess
-import tempfile
-import time
 
 import pytest
 
 from pyfc import scenario
+from pyfc.matrix import measure
 from pyfc.can.cloop import run_codec
 from pyfc.can.faults import Faults
 from pyfc.can.node import LinkConfig
@@ -27,19 +24,9 @@ RSS_LIMIT_MB = 200.0  # 10^6 bytes
 
 
 def run_measured(argv: list[str]) -> tuple[int, str, float, float]:
-    """(exit code, stdout (plus stderr on an error), max RSS in MB, wall s) of one child, run
-    outside the source tree (whose uncompiled pyfc/ would shadow the installed package)."""
-    t0 = time.monotonic()
-    with tempfile.TemporaryFile("w+") as err:
-        p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True, cwd=tempfile.gettempdir())
-        out = p.stdout.read()
-        p.stdout.close()
-        _, status, usage = os.wait4(p.pid, 0)  # this child's rusage alone
-        rc = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        if rc not in (0, 3):
-            out += err.read()
-    return rc, out, usage.ru_maxrss * 1024 / 1e6, time.monotonic() - t0
+    """(exit code, stdout (plus stderr on an error), max RSS in MB (10^6 bytes), wall s) of one child."""
+    rc, out, err, rss, wall = measure(argv)
+    return rc, out if rc in (0, 3) else out + err, rss, wall
 
 
 @pytest.mark.parametrize("name", ["example1", "example2"])

@@ -8,15 +8,14 @@ Outside the default run (like every benchmark here):
 import json
 import os
 import shutil
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
 import pytest
 
 from pyfc import scenario
+from pyfc.matrix import measure
 from pyfc.plants import is_c_plant
 from pyfc.sim import simulate
 
@@ -27,19 +26,9 @@ MAX_MINUTES = 10  # a scenario whose day would take longer is skipped (order4-ri
 
 
 def run_measured(argv: list[str]) -> tuple[int, str, float, float]:
-    """(exit code, stdout (plus stderr on an error), max RSS in MB (10^6 bytes), wall s) of one child,
-    run outside the source tree (whose uncompiled pyfc/ would shadow the installed package)."""
-    t0 = time.monotonic()
-    with tempfile.TemporaryFile("w+") as err:
-        p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True, cwd=tempfile.gettempdir())
-        out = p.stdout.read()
-        p.stdout.close()
-        _, status, usage = os.wait4(p.pid, 0)  # this child's rusage alone
-        p.returncode = rc = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        if rc not in (0, 3):
-            out += err.read()
-    return rc, out, usage.ru_maxrss * 1024 / 1e6, time.monotonic() - t0  # ru_maxrss is in KiB on Linux
+    """(exit code, stdout (plus stderr on an error), max RSS in MB (10^6 bytes), wall s) of one child."""
+    rc, out, err, rss, wall = measure(argv)
+    return rc, out if rc in (0, 3) else out + err, rss, wall
 
 
 @pytest.mark.parametrize("name", ["example1", "example2", "order4-ring"])
