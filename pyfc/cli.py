@@ -198,6 +198,10 @@ def _bus_report(sc, dt: float, args, stats: dict | None) -> dict:
                        data_bitrate=args.data_bitrate)
     rep["encoding"] = enc.describe()
     if stats is not None:
+        stats = dict(stats)
+        if "measured" in stats:  # the SIL's: from the traffic, beside the model
+            rep["measured"] = stats.pop("measured")
+        stats.pop("realtime", None)  # the report's own key
         rep["frames"] = stats
     return rep
 
@@ -368,6 +372,8 @@ def _report(sc, result: Result, stats: dict | None, args, dt: float, out: _OutFi
     """Print a run's metrics and the bus model (a table, or --json), save --out; the exit code."""
     m = {"real": args.real, **result.metrics()}
     m["bus"] = _bus_report(sc, dt, args, stats)
+    if stats is not None and "realtime" in stats:
+        m["realtime"] = stats["realtime"]
     if result.failure:
         m["failure"] = result.failure
     out.save(result)
@@ -428,14 +434,35 @@ def cmd_sil(args) -> int:
         try:
             result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, _link(args),
                                     _faults(args), wait=args.wait, progress=bar, real=args.real,
-                                    master_loss=args.master_loss)
+                                    master_loss=args.master_loss, realtime=args.realtime)
         finally:
             bar.close()
-        return _report(sc, result, stats, args, args.dt or sc.dt, out,
-                       f"frames: master sent {stats['master_sent']}, heard {stats['master_received']}; "
-                       f"ticks with a missing state: {stats['ticks_with_missing_states']}")
+        return _report(sc, result, stats, args, args.dt or sc.dt, out, _sil_lines(stats))
     finally:
         out.discard()
+
+
+def _sil_lines(stats: dict) -> str:
+    """The SIL's own figures under the table: frames, the measured load, the pacing."""
+    bus = stats["measured"]
+    rej = ", ".join(f"{k} {v}" for k, v in stats["master_rejected"].items() if v) or "none"
+    lines = [f"frames: master sent {stats['master_sent']}, heard {stats['master_received']} (rejected: {rej}); "
+             f"ticks with a missing state: {stats['ticks_with_missing_states']}",
+             f"measured: {bus['frames_per_s']:.0f} frames/s, {bus['load_percent']:.2f} % of the bus over "
+             f"{bus['seconds']:.2f} s of wall time ({'paced at dt' if bus['paced'] else 'lockstep, unpaced'})"]
+    if "realtime" in stats:
+        rt = stats["realtime"]
+        lines.append(f"realtime: period {rt['period_ms']:g} ms, overruns {rt['overruns']}, release lateness "
+                     f"median/p99/max {_ms(rt['release_lateness_ms'])} ms")
+        for r in rt["agents"]:
+            lines.append(f"  agent {r['agent']}: deadline misses {r.get('deadline_misses')}, late data "
+                         f"{r.get('late_data_ticks')}, SYNC jitter {_ms(r.get('sync_jitter_ms', {}))} ms, "
+                         f"step latency {_ms(r.get('step_latency_ms', {}))} ms")
+    return "\n".join(lines)
+
+
+def _ms(s: dict) -> str:
+    return "/".join("-" if s.get(k) is None else f"{s[k]:.3g}" for k in ("median", "p99", "max"))
 
 
 def cmd_scenarios(args) -> int:
@@ -522,6 +549,8 @@ def build_parser() -> argparse.ArgumentParser:
     sil.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
     sil.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu (theta and lam stay in the agents)")
     sil.add_argument("--wait", type=_positive, default=2.0, help="s to wait for a tick's frames (lockstep)")
+    sil.add_argument("--realtime", action="store_true",
+                     help="pace the ticks at dt on the wall clock; count deadline misses and jitter per agent")
     sil.add_argument("--master-loss", type=_probability, default=0.0, metavar="P",
                      help="drop each SYNC and reference frame of the master with probability P (seeded by "
                           "--seed); an agent that misses a SYNC rejoins at the next one")

@@ -113,6 +113,34 @@ def test_sil_recovers_from_lost_syncs_and_frames(netns_run, tmp_path):
         assert a["tx"]["dropped"] > 0 or a["tx"]["sent"] > 0
 
 
+def test_sil_paced_in_real_time_at_100_hz_for_60_s_over_udp_multicast(netns_run, tmp_path):
+    """`pyfc sil example1 --realtime` for 60 s (6,000 ticks at dt = 0.01) inside a private
+    namespace: it finishes bounded, reports each agent's deadline misses and jitter, and the load
+    measured from the traffic can be no higher than the schedule allows (unpaced, the lockstep runs
+    several times faster than real time here)."""
+    T = 60.0
+    out = netns_run([sys.executable, "-m", "pyfc.cli", "sil", "example1", "--bus", "udp_multicast",
+                     "--duration", str(T), "--realtime", "--json"], cwd=tmp_path, timeout=400)
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    steps = int(T / DT)
+    assert "failure" not in m and m["steps"] == steps and m["bounded"]
+    rt, meas, model = m["realtime"], m["bus"]["measured"], m["bus"]
+    assert rt["period_ms"] == pytest.approx(10.0) and 0 <= rt["overruns"] <= steps
+    assert [a["agent"] for a in rt["agents"]] == [1, 2, 3]
+    for a in rt["agents"]:
+        assert 0 <= a["deadline_misses"] <= steps and 0 <= a["late_data_ticks"] <= steps
+        assert a["step_latency_ms"]["median"] > 0 and a["sync_jitter_ms"]["max"] >= a["sync_jitter_ms"]["median"]
+    # paced: tick k is not released before t0 + k dt, so the run spans at least (steps - 1) periods
+    assert meas["paced"] and meas["seconds"] >= (steps - 1) * DT
+    fr = m["bus"]["frames"]
+    sent_states = sum(a["tx"]["sent"] for a in fr["agents"])
+    assert sent_states >= meas["frames"] - fr["master_sent"] >= sent_states - 3 * 3  # the last tick's may be late
+    assert meas["frames_per_s"] <= model["frames_per_s"] * steps / (steps - 1) * (1 + 1e-9)
+    assert meas["load_percent"] <= model["load_percent"] * steps / (steps - 1) * (1 + 1e-9)
+    assert fr["master_rejected"] == {"FC_E_CAN_ID": 0, "FC_E_CAN_DLC": 0, "FC_E_CAN_CRC": 0}
+
+
 @pytest.mark.vcan
 def test_sil_with_can_fd_frames_over_vcan0_is_bit_identical(vcan0_fd, virtual_run_fd):
     result, stats = run_sil("example2", f"socketcan:{vcan0_fd}", None, FD_DURATION, None, LinkConfig(), Faults(),
@@ -129,6 +157,9 @@ def test_sil_over_vcan0_is_bit_identical_to_the_virtual_bus(vcan0, virtual_run):
     assert_identical(result, virtual_run[0])
     sent = sum(a["tx"]["sent"] for a in stats["agents"])
     assert sent == 3 * int(DURATION / DT)
+    # vcan0's own counter: the run's frames and nothing else (the closing SYNC included)
+    assert stats["measured"]["interface"]["other_frames"] == 0
+    assert stats["measured"]["frames"] + stats["master_closing_syncs"] == stats["measured"]["interface"]["frames_on_bus"]
 
 
 @pytest.mark.vcan
@@ -212,20 +243,52 @@ def test_candump_shows_the_agents_frames(vcan0, tmp_path):
     assert {"080", "0F0", "101", "102", "103"} <= ids
 
 
+@pytest.mark.vcan
+def test_paced_sil_on_vcan0_measures_the_load_candump_sees(vcan0):
+    """--realtime over vcan0 with candump -L recording: every frame the master tallies for its
+    measured load is on the bus (candump sees it), and every frame on the bus is in the tally
+    (the master hears the last states out before it closes). Inside the emulated VM the pacing itself means little (docs/can.md)."""
+    if shutil.which("candump") is None:
+        pytest.skip("candump not installed (can-utils)")
+    dump = subprocess.Popen(["candump", "-L", vcan0], stdout=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.5)
+        result, stats = run_sil("example1", f"socketcan:{vcan0}", None, 1.0, None, LinkConfig(), Faults(),
+                                wait=2.0, realtime=True)
+        time.sleep(0.5)
+    finally:
+        dump.terminate()
+        text = dump.communicate(timeout=10)[0]
+    assert result is not None and stats["measured"]["paced"]
+    ids = [line.split()[2].split("#")[0] for line in text.splitlines() if "#" in line]
+    protocol = [i for i in ids if i == "080" or i.startswith("0F") or i.startswith("1")]
+    closes = stats["master_closing_syncs"]  # after the measured window
+    seen = len(protocol) - closes
+    assert seen == stats["measured"]["frames"], (seen, stats["measured"])
+    assert stats["measured"]["frames"] >= stats["master_sent"]
+    # the interface's own counter saw the same frames, and nothing else was on the bus
+    assert stats["measured"]["interface"]["frames_on_bus"] == len(ids) == seen + closes
+    assert stats["measured"]["interface"]["other_frames"] == 0
+    assert len(stats["realtime"]["agents"]) == 3
+
+
 # ------------------------------------------------------------ a bus that is not ours alone (issue 12)
 
-def _flooded_sil(vcan0, cangen_args, duration):
-    """run_sil on vcan0 while cangen sends its frames; returns (result, stats)."""
+def _flooded_sil(vcan0, cangen_args, duration, *more):
+    """run_sil on vcan0 while cangen sends its frames (one cangen per argument list); returns
+    (result, stats)."""
     if shutil.which("cangen") is None:
         pytest.skip("cangen not installed (can-utils)")
-    gen = subprocess.Popen(["cangen", vcan0, *cangen_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    gens = [subprocess.Popen(["cangen", vcan0, *a], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for a in (cangen_args, *more)]
     try:
         time.sleep(0.3)
-        assert gen.poll() is None, "cangen did not start"
+        assert all(g.poll() is None for g in gens), "cangen did not start"
         return run_sil("example1", f"socketcan:{vcan0}", None, duration, None, LinkConfig(), Faults(), wait=2.0)
     finally:
-        gen.terminate()
-        gen.wait(timeout=10)
+        for g in gens:
+            g.terminate()
+            g.wait(timeout=10)
 
 
 @pytest.mark.vcan
@@ -240,6 +303,10 @@ def test_sil_under_a_foreign_flood_finishes_and_counts_it(vcan0):
     rx = [(a["rx"]["lost_sync_ticks"], a["rx"]["FC_E_CAN_ID"]) for a in stats["agents"]]
     # (a few flood frames may reach a socket between its bind and its filter: counted, and harmless)
     assert all(lost == 0 and foreign < 50 for lost, foreign in rx), rx
+    # the filters kept the flood out of every process; the interface's counters saw it (cangen
+    # sends about one frame per ms, and the run takes longer than `steps` ms)
+    assert stats["measured"]["interface"]["other_frames"] > steps, stats["measured"]
+    assert stats["master_rejected"]["FC_E_CAN_ID"] < 50
     clean = run_virtual(scenario.load("example1"), steps, DT, LinkConfig(), Faults())[0]
     assert_identical(result, clean)
 
@@ -253,3 +320,17 @@ def test_sil_with_random_payloads_on_a_used_id_finishes(vcan0):
     result, stats = _flooded_sil(vcan0, ["-g", "5", "-I", "101", "-L", "8", "-D", "r"], 50 * DT)
     assert result is not None and len(stats["agents"]) == 3
     assert sum(a["rx"]["FC_E_CAN_CRC"] for a in stats["agents"]) > 0, stats["agents"]
+    # every receiver heard (a subset of) the same cangen frames, which are the bus's other frames
+    other = stats["measured"]["interface"]["other_frames"]
+    assert max(a["rx"]["FC_E_CAN_CRC"] for a in stats["agents"]) <= other
+    assert stats["master_rejected"]["FC_E_CAN_CRC"] <= other
+
+
+@pytest.mark.vcan
+def test_sil_under_two_floods_at_once_finishes(vcan0):
+    """Both floods together (a foreign ID at 1 kHz and random payloads on 0x101): a flooded agent
+    socket may drop the closing SYNC, so the master repeats it until every agent is done."""
+    result, stats = _flooded_sil(vcan0, ["-g", "1", "-I", "7FF", "-L", "8"], 50 * DT,
+                                 ["-g", "5", "-I", "101", "-L", "8", "-D", "r"])
+    assert result is not None and len(stats["agents"]) == 3 and stats["master_closing_syncs"] >= 1
+    assert stats["measured"]["interface"]["other_frames"] > 50
