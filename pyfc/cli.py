@@ -438,6 +438,77 @@ def cmd_sil(args) -> int:
         out.discard()
 
 
+def _check_plot_file(path: str) -> None:
+    """--plot FILE (replay): a PNG file in an existing, writable folder, and matplotlib, before the log is read."""
+    if os.path.isdir(path):
+        raise ValueError(f"--plot: {path!r} is a folder; give a file name, FILE.png")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ValueError(f"--plot: cannot write {path!r}: the folder {folder!r} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"--plot: cannot write into {folder!r}: no permission")
+    import matplotlib  # noqa: F401 - an ImportError (no matplotlib) now, not after the log is read
+
+
+def cmd_replay(args) -> int:
+    from .can import replay
+    from .can.encoding import check
+
+    sc = scenario_mod.load(args.scenario)
+    enc = _link(args).encoding(sc)
+    given = [f for f, v in (("--state-encoding", args.state_encoding), ("--state-lsb", args.state_lsb),
+                            ("--reference-encoding", args.reference_encoding), ("--reference-lsb", args.reference_lsb))
+             if v is not None]
+    if given:
+        try:
+            check(enc, sc.order)
+        except ValueError as exc:
+            raise ValueError(f"{', '.join(given)}: {exc}") from None
+    if args.plot:
+        _check_plot_file(args.plot)
+    rep = replay.replay(replay.read_log(args.log), sc, enc, args.bitrate, args.data_bitrate,
+                        source=f"LOG {args.log!r}")
+    out = replay.public(rep)
+    if args.plot:
+        replay.plot(rep, args.plot)
+    if args.json:
+        print(_dumps(out))
+    else:
+        print(_replay_table(out))
+    if args.plot:
+        print(f"pyfc: wrote {args.plot}", file=sys.stderr)
+    if out["agents"] and all(a["frames"] == 0 for a in out["agents"]):
+        print(f"pyfc: warning: no state frame of agents 1..{sc.n_agents} passed its check: is the log one of "
+              f"{sc.name} ({out['bus']['encoding']})? (--scenario, --state-encoding)", file=sys.stderr)
+    return 0
+
+
+def _replay_table(m: dict) -> str:
+    b = m["bus"]
+    tk, tw = b["ticks"], b["tail_window_ticks"]
+    lines = [f"replay of {m['frames']} frames: scenario {b['scenario']}, {b['encoding']}; ticks {tk['first']}.."
+             f"{tk['last']} ({tk['count']}), tail window ticks {tw[0]}..{tw[1]}",
+             "rejected: " + ", ".join(f"{k} {v}" for k, v in m["rejected"].items()),
+             f"{'agent':>5} {'tail max |y-yr|':>16} {'final |y-yr|':>13} {'jumps':>14} {'frames':>8} {'lost':>6} "
+             f"{'loss %':>7} {'gaps':>6}"]
+    for a in m["agents"]:
+        jumps = "not on the bus" if a["jumps"] is None else str(a["jumps"])
+        lines.append(f"{a['id']:>5} {_e(a['tail_max_abs_error']):>16} {_e(a['final_abs_error']):>13} {jumps:>14} "
+                     f"{a['frames']:>8} {a['lost']:>6} {100 * a['loss']:>7.2f} {a['counter_gaps']:>6}")
+    ms = b["master"]
+    lines.append(f"master: {ms['sync']} SYNC (counter gaps {ms['sync_counter_gaps']}), reference {ms['reference']} "
+                 f"of {ms['reference_expected']} frames (counter gaps {ms['reference_counter_gaps']})")
+    if b["frames_per_s"] is None:
+        lines.append(f"bus: the log spans no time ({b['span_s']:g} s): no load measured")
+    else:
+        lines.append(f"bus, measured over {b['span_s']:.6g} s: {b['frames_per_s']:.1f} frames/s, "
+                     f"{b['bits_per_s'] / 1000:.1f} kbit/s worst case, {b['load_percent']:.2f} % of "
+                     f"{b['bitrate'] / 1e6:g} Mbit/s" + (f" (FD data {b['data_bitrate'] / 1e6:g} Mbit/s)"
+                                                          if b["fd_frames"] else "")
+                     + f"; the model: {b['model']['frames_per_s']:.0f} frames/s, {b['model']['load_percent']:.2f} %")
+    return "\n".join(lines)
+
+
 def cmd_scenarios(args) -> int:
     for name in scenario_mod.shipped():
         sc = scenario_mod.load(name)
@@ -527,6 +598,21 @@ def build_parser() -> argparse.ArgumentParser:
                           "--seed); an agent that misses a SYNC rejoins at the next one")
     bus_options(sil)
     sil.set_defaults(func=cmd_sil)
+    rp = sub.add_parser("replay", help="a recorded bus log (candump -L .log, .asc, .blf, .trc, ...) decoded: "
+                                       "tracking, rejected frames, loss per link, measured bus load")
+    rp.add_argument("log", metavar="LOG", help="the log file; its suffix picks python-can's reader")
+    rp.add_argument("--scenario", required=True,
+                    help="the scenario that was recorded (its agents, order, dt and [can] encoding)")
+    rp.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    rp.add_argument("--plot", metavar="FILE", help="draw the decoded y_i and y_r into a PNG file (needs pyfc[plot])")
+    rp.add_argument("--bitrate", type=_positive, default=1_000_000, help="bit/s for the load (default 1e6)")
+    rp.add_argument("--data-bitrate", type=_positive,
+                    help="bit/s of the CAN FD data phase of frames with the bit-rate switch (default: --bitrate)")
+    rp.add_argument("--state-encoding", choices=ENCODINGS, help="as recorded, if not the scenario's [can]")
+    rp.add_argument("--state-lsb", type=_positive, help="value of one count of every state signal (fixed point)")
+    rp.add_argument("--reference-encoding", choices=ENCODINGS, help="as --state-encoding, for y_r^(k)")
+    rp.add_argument("--reference-lsb", type=_positive, help="value of one count of y_r^(k) (fixed point)")
+    rp.set_defaults(func=cmd_replay, timeout=0.1, event_threshold=0.0, event_max_interval=0.5)
     c = sub.add_parser("compare", help="run all three quantizers; the paper's Table 1/2 beside ours")
     common(c)
     record_every(c)
