@@ -275,6 +275,22 @@ def test_ticks_from_the_data_counters_alone_and_a_log_that_starts_mid_run(tmp_pa
         assert a["lost"] == 0
 
 
+def test_frames_before_the_first_sync_cannot_set_the_clock(tmp_path, capsys):
+    """Another node's frames with a valid check before the master's first SYNC (random payloads
+    pass CRC-8 one time in 256): a state of agent 1 with counter 134 and a reference with counter
+    77. The ticks still start at SYNC(0); the two land before it, as stale, and change nothing."""
+    sc = scenario.load("example1")
+    codec = Codec(2, sc.can)
+    yr, x1, x2 = known_run()
+    clean = frames_of(codec, yr, x1, x2)
+    forged = [(0, "", 0, codec.state(1, [7.0, 7.0], 134)[0]), (0, "", 0, codec.reference([5.0, 0.0, 0.0], 77)[0])]
+    m0, _ = replay_cli(capsys, write(tmp_path / "clean.log", stamp(clean)), "--scenario", "example1")
+    m, _ = replay_cli(capsys, write(tmp_path / "forged.log", stamp(forged + clean)), "--scenario", "example1")
+    assert m["bus"]["ticks"] == {"first": 0, "last": STEPS - 1, "count": STEPS}
+    assert m["rejected"] == {**dict.fromkeys(CAUSES, 0), "stale": 2}
+    assert m["agents"] == m0["agents"]
+
+
 def test_the_api_reports_the_same_as_the_cli(tmp_path, capsys, example1_run):
     sc, _, msgs = example1_run
     rep = replay(msgs, sc)

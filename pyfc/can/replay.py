@@ -4,11 +4,13 @@ The log is read with python-can's ``can.LogReader`` (candump ``-L`` .log, .asc, 
 .db, .mf4 with asammdf, each also gzipped as .log.gz ...). Every frame goes through the C codec
 of the scenario's encoding (pyfc.can.codec.Codec), in the log's order:
 
-* Ticks. The first decoded frame's 8-bit counter is its tick (a log that starts with the run
-  starts at tick 0). A SYNC's counter is mapped to the latest tick <= now + 128 with that counter
-  (the SIL agents' rule: the master may be ahead), a state's or a reference's to the latest tick
-  <= now + 1 (fc_can_counter_tick, the receivers' rule); `now` is the newest tick seen so far.
-  Counters wrap at 256, so more than 128 ticks without any frame of the protocol are ambiguous.
+* Ticks. The first SYNC's 8-bit counter is its tick: a log that starts with the run starts at
+  tick 0. Frames decoded before it are placed after it, so that another node's frame with a
+  valid check cannot set the clock; a log without SYNC starts at its first data frame's counter.
+  A SYNC's counter is mapped to the latest tick <= now + 128 with that counter (the SIL agents'
+  rule: the master may be ahead), a state's or a reference's to the latest tick <= now + 1
+  (fc_can_counter_tick, the receivers' rule); `now` is the newest tick seen so far. Counters
+  wrap at 256, so more than 128 ticks without any frame of the protocol are ambiguous.
 * Rejected, by cause: the codec's FC_E_CAN_ID (not an ID of the protocol: other nodes' traffic,
   29-bit IDs, remote and error frames), FC_E_CAN_DLC, FC_E_CAN_CRC; then `foreign` (a good state
   frame of an agent outside the scenario's 1..N), `duplicate` (a second copy of one part of one
@@ -124,11 +126,35 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
     states = {(a, p): _Stream() for a in range(1, N + 1) for p in range(codec.state_parts)}
     controls = {a: {} for a in range(1, N + 1)}
     oor = collections.Counter()
-    now = start = None
-    frames, times, nominal, data, fd_frames = 0, [], 0, 0, 0
+    clock = {}  # "now": the newest tick; "start": the log's first
+
+    def place(d) -> None:
+        now = clock["now"]
+        tick = counter_tick(d.counter, now + (128 if d.kind == "sync" else 1))
+        if tick < clock["start"]:
+            rejected["stale"] += 1
+            return
+        clock["now"] = max(now, tick)
+        if d.kind == "state" and not 1 <= d.agent <= N:
+            rejected["foreign"] += 1
+            return
+        stream = (sync if d.kind == "sync" else ref[d.part] if d.kind == "reference"
+                  else states[(d.agent, d.part)] if d.kind == "state" else None)
+        if stream is None:  # a future actuator frame: its agent's transmitted control
+            if d.kind == "control" and 1 <= d.agent <= N:
+                controls[d.agent].setdefault(tick, float(d.values[0]))
+            return
+        if not stream.take(tick, None if d.invalid else d.values):
+            rejected["duplicate"] += 1
+        elif d.invalid:
+            rejected["out_of_range"] += 1
+            oor[d.agent if d.kind == "state" else 0] += 1
+
+    before = []  # the frames decoded before the first SYNC: placed once it sets the clock
+    frames, t_min, t_max, nominal, data, fd_frames = 0, math.inf, -math.inf, 0, 0, 0
     for msg in messages:
         frames += 1
-        times.append(float(msg.timestamp))
+        t_min, t_max = min(t_min, msg.timestamp), max(t_max, msg.timestamp)
         if not msg.is_error_frame:
             a, b = message_bits(msg)
             nominal, data, fd_frames = nominal + a, data + b, fd_frames + bool(msg.is_fd)
@@ -137,27 +163,20 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
         except FrameError as exc:
             rejected[exc.reason] += 1
             continue
-        if now is None:
-            now = start = d.counter
-        tick = counter_tick(d.counter, now + (128 if d.kind == "sync" else 1))
-        if tick < start:
-            rejected["stale"] += 1
-            continue
-        now = max(now, tick)
-        if d.kind == "state" and not 1 <= d.agent <= N:
-            rejected["foreign"] += 1
-            continue
-        stream = (sync if d.kind == "sync" else ref[d.part] if d.kind == "reference"
-                  else states[(d.agent, d.part)] if d.kind == "state" else None)
-        if stream is None:  # a future actuator frame: its agent's transmitted control
-            if d.kind == "control" and 1 <= d.agent <= N:
-                controls[d.agent].setdefault(tick, float(d.values[0]))
-            continue
-        if not stream.take(tick, None if d.invalid else d.values):
-            rejected["duplicate"] += 1
-        elif d.invalid:
-            rejected["out_of_range"] += 1
-            oor[d.agent if d.kind == "state" else 0] += 1
+        if clock:
+            place(d)
+        elif d.kind != "sync":
+            before.append(d)
+        else:  # the master's first SYNC: its counter is the log's first tick
+            clock.update(now=d.counter, start=d.counter)
+            for f in [d, *before]:
+                place(f)
+            before = []
+    if before:  # no SYNC in the log: the first data frame's counter is the first tick
+        clock.update(now=before[0].counter, start=before[0].counter)
+        for f in before:
+            place(f)
+    now, start = clock.get("now"), clock.get("start")
     data_ticks = [t for s in (*ref, *states.values()) for t in s.ticks]
     if not frames:
         raise ValueError(f"{source}: no frames in the log")
@@ -191,7 +210,7 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
             "out_of_range": oor[a],
         })
     ref_got = sum(sum(t0 <= t <= t1 for t in s.ticks) for s in ref)
-    span = (max(times) - min(times)) if len(times) > 1 else 0.0
+    span = float(t_max - t_min)
     rate = data_bitrate if data_bitrate is not None else bitrate
     bus = {"frames_per_s": frames / span if span > 0 else None,
            "bits_per_s": (nominal + data) / span if span > 0 else None,
