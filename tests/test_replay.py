@@ -7,9 +7,11 @@ by the Codec with known values and injected faults, each counted exactly, over 6
 8-bit counters wrap twice). (3) In the VM: candump -L records `pyfc sil ... --bus
 socketcan:vcan0`, and the replay matches the SIL's own JSON. (4) Bad input: one line, exit 2.
 """
+import importlib.util
 import json
 import math
 import shutil
+import struct
 import subprocess
 import sys
 import time
@@ -86,7 +88,7 @@ def example2_run():
 
 # ------------------------------------------------------------------ (1) python-can's writers
 
-@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".trc", ".csv"])
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".trc", ".csv", ".log.gz"])
 def test_a_logged_virtual_run_replays_to_its_own_tail_error(example1_run, tmp_path, capsys, suffix):
     sc, result, msgs = example1_run
     steps, N = result.steps, sc.n_agents
@@ -291,6 +293,40 @@ def test_frames_before_the_first_sync_cannot_set_the_clock(tmp_path, capsys):
     assert m["agents"] == m0["agents"]
 
 
+def test_a_control_frame_would_fill_the_jumps(tmp_path, capsys, monkeypatch):
+    """No frame carries q(u) today, so jumps are null; a decoder that knows an actuator frame (here
+    a stand-in on ID 0x0E1: agent, counter, float32 q(u)) fills them, counted as `pyfc run`
+    counts (|s_k - s_(k-1)| > 1e-6), and only for the agent that sends it."""
+    from pyfc.can.codec import Decoded
+    decode = Codec.decode
+
+    def with_control(self, msg):
+        if msg.arbitration_id == 0x0E1:
+            return Decoded("control", msg.data[0], 0, msg.data[1], struct.unpack("<f", msg.data[2:6]))
+        return decode(self, msg)
+
+    sc = scenario.load("example1")
+    codec = Codec(2, sc.can)
+    yr, x1, x2 = known_run()
+    levels = (0.125, 0.25, -0.5)
+    s = [levels[k // 7 % 3] if k < 300 else levels[0] for k in range(STEPS)]  # a step every 7 ticks, then held
+    frames = frames_of(codec, yr, x1, x2)
+    out = []
+    for f in frames:
+        out.append(f)
+        if f[1:3] == ("state", 1):
+            out.append((f[0], "control", 1, can.Message(arbitration_id=0x0E1, is_extended_id=False,
+                                                        data=bytes([1, f[0] & 0xFF]) + struct.pack("<f", s[f[0]]))))
+    log = write(tmp_path / "control.log", stamp(out))
+    m, _ = replay_cli(capsys, log, "--scenario", "example1")
+    assert [a["jumps"] for a in m["agents"]] == [None] * 3 and m["rejected"]["FC_E_CAN_ID"] == STEPS
+    monkeypatch.setattr(Codec, "decode", with_control)
+    m, _ = replay_cli(capsys, log, "--scenario", "example1")
+    expected = int(np.count_nonzero(np.abs(np.diff(s)) > 1e-6))
+    assert expected == 42  # the steps at 7, 14, ..., 294; ticks 294..599 hold levels[0]
+    assert [a["jumps"] for a in m["agents"]] == [expected, None, None]
+
+
 def test_the_api_reports_the_same_as_the_cli(tmp_path, capsys, example1_run):
     sc, _, msgs = example1_run
     rep = replay(msgs, sc)
@@ -349,6 +385,9 @@ def test_bad_logs_are_refused_with_one_line(tmp_path, capsys):
     assert "none of its 3 frames is a frame of the protocol" in err and "FC_E_CAN_ID 3" in err
     (tmp_path / "junk.blf").write_bytes(b"XXXX" * 40)  # not a BLF header
     assert "cannot read it as a .blf log" in refused(capsys, tmp_path / "junk.blf", "--scenario", "example1")
+    if importlib.util.find_spec("asammdf") is None:  # .mf4 is LogReader's, with an optional package
+        (tmp_path / "x.mf4").write_bytes(b"MDF     4.10    ")
+        assert "asammdf" in refused(capsys, tmp_path / "x.mf4", "--scenario", "example1")
     (tmp_path / "junk.log").write_text("this is not a candump line\n")
     assert "cannot read it as a .log log" in refused(capsys, tmp_path / "junk.log", "--scenario", "example1")
 

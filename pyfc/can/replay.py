@@ -51,7 +51,7 @@ CAUSES = ("FC_E_CAN_ID", "FC_E_CAN_DLC", "FC_E_CAN_CRC", "foreign", "duplicate",
 def readers() -> list[str]:
     """The suffixes can.LogReader reads (python-can's table, plugins included)."""
     from can.io import player
-    player._update_reader_plugins()
+    getattr(player, "_update_reader_plugins", lambda: None)()  # python-can 4.x: the entry points
     return sorted(player.MESSAGE_READERS)
 
 
