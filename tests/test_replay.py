@@ -392,7 +392,7 @@ def test_bad_logs_are_refused_with_one_line(tmp_path, capsys):
     assert "cannot read it as a .log log" in refused(capsys, tmp_path / "junk.log", "--scenario", "example1")
 
 
-def test_bad_options_are_refused_before_the_log_is_read(tmp_path, capsys):
+def test_bad_options_are_refused_before_the_log_is_read(tmp_path, capsys, monkeypatch):
     log = tmp_path / "a.log"
     log.write_text("(1.000000) vcan0 080#00\n")
     err = refused(capsys, log, "--scenario", "example1", "--plot", tmp_path / "missing" / "f.png")
@@ -401,6 +401,10 @@ def test_bad_options_are_refused_before_the_log_is_read(tmp_path, capsys):
     assert "no-such-scenario" in refused(capsys, log, "--scenario", "no-such-scenario")
     err = refused(capsys, log, "--scenario", "order4-ring", "--reference-encoding", "int24")  # 5 values
     assert "--reference-encoding" in err and "FC_E_CAN_VALUES" in err
+    with monkeypatch.context() as mp:
+        mp.setitem(sys.modules, "matplotlib", None)  # not installed: import fails
+        err = refused(capsys, log, "--scenario", "example1", "--plot", tmp_path / "f.png")
+        assert "pip install 'pyfc[plot]'" in err and not (tmp_path / "f.png").exists()
     with pytest.raises(SystemExit) as exc:
         main(["replay", str(log)])
     assert exc.value.code == 2
