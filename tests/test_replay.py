@@ -145,6 +145,13 @@ def test_can_fd_frames_replay_with_the_data_bit_rate(example2_run, tmp_path, cap
     assert m["bus"]["fd_frames"] == 4 * steps
     assert m["bus"]["load_percent"] == pytest.approx(100 * share / span, rel=1e-3)
     assert m["bus"]["model"]["load_percent"] == pytest.approx(4.0525)
+    # without the bit-rate switch the data phase runs at the nominal rate: 65 + 272 + 3 x 227 bits a tick
+    plain = [can.Message(timestamp=x.timestamp, arbitration_id=x.arbitration_id, is_extended_id=False,
+                         is_fd=x.is_fd, bitrate_switch=False, data=x.data) for x in msgs]
+    m, _ = replay_cli(capsys, write(tmp_path / f"plain{suffix}", plain), "--scenario", "example2",
+                      "--data-bitrate", "4000000")
+    assert m["bus"]["load_percent"] == pytest.approx(100 * steps * (65 + 272 + 3 * 227) / 1e6 / span, rel=1e-3)
+    assert m["agents"][0]["lost"] == 0
 
 
 # ------------------------------------------------------------------ (2) known values, injected faults

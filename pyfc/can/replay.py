@@ -14,7 +14,7 @@ of the scenario's encoding (pyfc.can.codec.Codec), in the log's order:
 * Rejected, by cause: the codec's FC_E_CAN_ID (not an ID of the protocol: other nodes' traffic,
   29-bit IDs, remote and error frames), FC_E_CAN_DLC, FC_E_CAN_CRC; then `foreign` (a good state
   frame of an agent outside the scenario's 1..N), `duplicate` (a second copy of one part of one
-  tick: the first copy wins, as in the link tables), `stale` (a tick before the log's first),
+  tick: the first copy wins, as in the link tables), `stale` (a tick before the first SYNC's),
   `out_of_range` (a value sent as "not available": its tick has no value).
 * Tracking: e_i(k) = |x_1 of agent i at tick k - y_r of the reference at tick k|, for the ticks
   where both arrived. The record spans the ticks T0..T1 of the state and reference frames, d =
@@ -157,7 +157,11 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
         t_min, t_max = min(t_min, msg.timestamp), max(t_max, msg.timestamp)
         if not msg.is_error_frame:
             a, b = message_bits(msg)
-            nominal, data, fd_frames = nominal + a, data + b, fd_frames + bool(msg.is_fd)
+            if msg.is_fd and msg.bitrate_switch:  # the data phase at the data bit rate
+                nominal, data = nominal + a, data + b
+            else:
+                nominal += a + b
+            fd_frames += bool(msg.is_fd)
         try:
             d = codec.decode(msg)
         except FrameError as exc:
