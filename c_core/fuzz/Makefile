@@ -16,7 +16,7 @@ SECONDS ?= 30
 FLAGS := -std=c99 -g -O1 -Wall -Wextra -Werror -fsanitize=fuzzer,address,undefined \
          -fno-sanitize-recover=all -fno-omit-frame-pointer -I$(CORE)/include -I$(CORE)/src
 SRCS := $(sort $(wildcard $(CORE)/src/*.c))
-TARGETS := fuzz_can fuzz_agent_init fuzz_agent_step fuzz_quantizer fuzz_fuzzy
+TARGETS := fuzz_can fuzz_agent_init fuzz_agent_step fuzz_quantizer fuzz_fuzzy fuzz_secoc
 
 .PHONY: all run smoke clean
 all: $(addprefix $(BUILD)/,$(TARGETS))

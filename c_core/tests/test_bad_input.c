@@ -612,6 +612,136 @@ static void test_plant_and_expr(void)
     CHECK(fc_expr_eval(&z, P(0), NULL) == P(0)); /* the empty program: 0, reads nothing */
 }
 
+/* ------------------------------------------------------------ authentication */
+
+static fc_status never_called(void *ctx, const uint8_t *msg, size_t len, uint8_t mac[16])
+{
+    (void)ctx;
+    (void)msg;
+    (void)len;
+    (void)mac;
+    return FC_E_AUTH;
+}
+
+static void test_auth(void)
+{
+    const uint8_t key[16] = {1, 2, 3};
+    uint8_t blk[16] = {0}, out[16];
+    memset(out, 0x77, sizeof out);
+    const uint8_t out0 = out[0];
+    /* B29: AES and CMAC: NULL; encrypt or compute before init (a zeroed instance) */
+    fc_aes128 a, zero_a;
+    fc_cmac c, zero_c;
+    memset(&zero_a, 0, sizeof zero_a);
+    memset(&zero_c, 0, sizeof zero_c);
+    memset(&a, 0x5A, sizeof a);
+    fc_aes128 a_before = a;
+    CHECK(fc_aes128_init(NULL, key) == FC_E_NULL);
+    CHECK(fc_aes128_init(&a, NULL) == FC_E_NULL && SAME(a, a_before));
+    CHECK(fc_aes128_encrypt(&zero_a, blk, out) == FC_E_NOT_INITIALISED && out[0] == out0);
+    CHECK(fc_aes128_init(&a, key) == FC_OK);
+    CHECK(fc_aes128_encrypt(NULL, blk, out) == FC_E_NULL && fc_aes128_encrypt(&a, NULL, out) == FC_E_NULL);
+    CHECK(fc_aes128_encrypt(&a, blk, NULL) == FC_E_NULL && out[0] == out0);
+    memset(&c, 0x5A, sizeof c);
+    fc_cmac c_before = c;
+    CHECK(fc_cmac_init(NULL, key) == FC_E_NULL);
+    CHECK(fc_cmac_init(&c, NULL) == FC_E_NULL && SAME(c, c_before));
+    CHECK(fc_cmac_compute(&zero_c, blk, 16, out) == FC_E_NOT_INITIALISED && out[0] == out0);
+    CHECK(fc_cmac_init(&c, key) == FC_OK);
+    CHECK(fc_cmac_compute(NULL, blk, 16, out) == FC_E_NULL && fc_cmac_compute(&c, blk, 16, NULL) == FC_E_NULL);
+    CHECK(fc_cmac_compute(&c, NULL, 1, out) == FC_E_NULL && out[0] == out0);
+    CHECK(fc_cmac_compute(&c, NULL, 0, out) == FC_OK); /* the empty message needs no pointer */
+    /* B30: secoc init: NULL; mac_bytes outside 4..16; a classic-only build */
+    fc_secoc s, before, zero_s;
+    memset(&zero_s, 0, sizeof zero_s);
+    memset(&s, 0x5A, sizeof s);
+    before = s;
+    CHECK(fc_secoc_init(NULL, key, 8) == FC_E_NULL);
+    CHECK(fc_secoc_init(&s, NULL, 8) == FC_E_NULL && SAME(s, before));
+    CHECK(fc_secoc_init_custom(&s, NULL, NULL, 8) == FC_E_NULL && SAME(s, before));
+    const int bad_m[4] = {-1, 0, 3, 17};
+    for (int i = 0; i < 4; i++) {
+        CHECK(fc_secoc_init(&s, key, bad_m[i]) == FC_E_AUTH_MAC_BYTES && SAME(s, before));
+        CHECK(fc_secoc_init_custom(&s, never_called, NULL, bad_m[i]) == FC_E_AUTH_MAC_BYTES && SAME(s, before));
+    }
+#if FC_CAN_MAX_DATA < 16
+    CHECK(fc_secoc_init(&s, key, 4) == FC_E_AUTH_FD && SAME(s, before));
+    CHECK(fc_secoc_init(&s, key, 8) == FC_E_AUTH_FD && SAME(s, before));
+#else
+    CHECK(fc_secoc_init(&s, key, 8) == FC_OK);
+    fc_can_codec codec, zero_codec;
+    memset(&zero_codec, 0, sizeof zero_codec);
+    fc_can_layout lay;
+    memset(&lay, 0, sizeof lay);
+    lay.encoding = FC_CAN_INT16;
+    lay.n_values = 3;
+    for (int k = 0; k < FC_CAN_MAX_VALUES; k++)
+        lay.lsb[k] = R(1) / R(4096);
+    CHECK(fc_can_codec_init(&codec, &lay, &lay) == FC_OK);
+    /* B31: protect: NULL; a zeroed instance; tick < 0; an inner length that is no CAN
+     * length, a classic frame longer than 8, or one whose secured frame exceeds 64 */
+    fc_can_frame inner, f, f_before;
+    CHECK(fc_can_pack_sync(5, &inner) == FC_OK);
+    memset(&f, 0x33, sizeof f);
+    f_before = f;
+    CHECK(fc_secoc_protect(NULL, &inner, 5, &f) == FC_E_NULL && fc_secoc_protect(&s, NULL, 5, &f) == FC_E_NULL);
+    CHECK(fc_secoc_protect(&s, &inner, 5, NULL) == FC_E_NULL);
+    CHECK(fc_secoc_protect(&zero_s, &inner, 5, &f) == FC_E_NOT_INITIALISED && SAME(f, f_before));
+    CHECK(fc_secoc_protect(&s, &inner, -1, &f) == FC_E_CAN_TICK && SAME(f, f_before));
+    fc_can_frame odd = inner;
+    odd.dlc = 9;
+    odd.fd = 1;
+    CHECK(fc_secoc_protect(&s, &odd, 5, &f) == FC_E_CAN_DLC && SAME(f, f_before));
+    odd.dlc = 12;
+    odd.fd = 0;
+    CHECK(fc_secoc_protect(&s, &odd, 5, &f) == FC_E_CAN_DLC && SAME(f, f_before));
+    odd.dlc = 200;
+    odd.fd = 1;
+    CHECK(fc_secoc_protect(&s, &odd, 5, &f) == FC_E_CAN_DLC && SAME(f, f_before));
+#if FC_CAN_MAX_DATA >= 64
+    odd.dlc = 64;
+    CHECK(fc_secoc_protect(&s, &odd, 5, &f) == FC_E_AUTH_FD && SAME(f, f_before));
+#endif
+    /* B32: unpack and check_codec: NULL; a zeroed instance or codec; now outside
+     * 0..FC_CAN_LINK_TICK_MAX; an ID, a length or format, a check or a MAC that fails */
+    fc_can_message m, m_before;
+    memset(&m, 0x44, sizeof m);
+    m_before = m;
+    long t = -7;
+    CHECK(fc_secoc_protect(&s, &inner, 5, &f) == FC_OK);
+    CHECK(fc_secoc_unpack(NULL, &codec, &f, 5, &m, &t) == FC_E_NULL);
+    CHECK(fc_secoc_unpack(&s, NULL, &f, 5, &m, &t) == FC_E_NULL);
+    CHECK(fc_secoc_unpack(&s, &codec, NULL, 5, &m, &t) == FC_E_NULL);
+    CHECK(fc_secoc_unpack(&s, &codec, &f, 5, NULL, &t) == FC_E_NULL);
+    CHECK(fc_secoc_unpack(&zero_s, &codec, &f, 5, &m, &t) == FC_E_NOT_INITIALISED);
+    CHECK(fc_secoc_unpack(&s, &zero_codec, &f, 5, &m, &t) == FC_E_NOT_INITIALISED);
+    CHECK(fc_secoc_unpack(&s, &codec, &f, -1, &m, &t) == FC_E_CAN_TICK);
+    CHECK(fc_secoc_unpack(&s, &codec, &f, FC_CAN_LINK_TICK_MAX + 1L, &m, &t) == FC_E_CAN_TICK);
+    fc_can_frame g = f;
+    g.id = 0x7FF;
+    CHECK(fc_secoc_unpack(&s, &codec, &g, 5, &m, &t) == FC_E_CAN_ID);
+    g = f;
+    g.dlc = 200;
+    CHECK(fc_secoc_unpack(&s, &codec, &g, 5, &m, &t) == FC_E_CAN_DLC);
+    g = f;
+    g.data[0] ^= 1u; /* a SYNC has no check: its counter, the freshness, changes */
+    CHECK(fc_secoc_unpack(&s, &codec, &g, 5, &m, &t) == FC_E_AUTH);
+    const fc_real x3[3] = {R(1), R(2), R(3)};
+    CHECK(fc_can_pack_state(&codec, 1, 0, x3, 5, &inner, NULL) == FC_OK && fc_secoc_protect(&s, &inner, 5, &g) == FC_OK);
+    g.data[0] ^= 1u;
+    CHECK(fc_secoc_unpack(&s, &codec, &g, 5, &m, &t) == FC_E_CAN_CRC);
+    g = f;
+    g.data[11] ^= 0x80u;
+    CHECK(fc_secoc_unpack(&s, &codec, &g, 5, &m, &t) == FC_E_AUTH);
+    CHECK(SAME(m, m_before) && t == -7);
+    CHECK(fc_secoc_unpack(&s, &codec, &f, 5, &m, NULL) == FC_OK); /* tick may be NULL */
+    CHECK(fc_secoc_check_codec(NULL, &codec) == FC_E_NULL && fc_secoc_check_codec(&s, NULL) == FC_E_NULL);
+    CHECK(fc_secoc_check_codec(&zero_s, &codec) == FC_E_NOT_INITIALISED);
+    CHECK(fc_secoc_check_codec(&s, &zero_codec) == FC_E_NOT_INITIALISED);
+    CHECK(fc_secoc_check_codec(&s, &codec) == FC_OK);
+#endif
+}
+
 int main(void)
 {
     RUN(test_status_functions);
@@ -623,5 +753,6 @@ int main(void)
     RUN(test_can_codec);
     RUN(test_can_link);
     RUN(test_plant_and_expr);
+    RUN(test_auth);
     return tu_summary();
 }

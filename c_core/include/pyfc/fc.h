@@ -11,5 +11,7 @@
 #include "fc_plant.h"
 #include "fc_can.h"
 #include "fc_can_link.h"
+#include "fc_aes.h"
+#include "fc_secoc.h"
 
 #endif /* PYFC_FC_H */

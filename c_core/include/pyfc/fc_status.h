@@ -85,7 +85,10 @@
     X(FC_E_CAN_LINK_AGENT, "CAN link table: own and n_agents in 1..113; neighbour ids distinct, in 1..n_agents, not own") \
     X(FC_E_CAN_LINK_TIMEOUT, "CAN link table: timeout must be >= 0 ticks (0: never lost)") \
     X(FC_E_NOT_INITIALISED, "the instance was never initialised, or its init failed: call its init and check the status") \
-    X(FC_E_CAN_TICK, "CAN tick: out of range (the counter's tick below LONG_MIN, or a link table's now outside 0..FC_CAN_LINK_TICK_MAX)")
+    X(FC_E_CAN_TICK, "CAN tick: out of range (the counter's tick below LONG_MIN, or a link table's now outside 0..FC_CAN_LINK_TICK_MAX)") \
+    X(FC_E_AUTH, "authentication: the frame's MAC does not verify (forged, corrupted, or replayed 256 ticks or more late)") \
+    X(FC_E_AUTH_MAC_BYTES, "authentication: mac_bytes (the truncated MAC's length) must be in 4..16") \
+    X(FC_E_AUTH_FD, "authentication: secured frames are CAN FD (the smallest FD length >= inner frame + MAC) and must fit FC_CAN_MAX_DATA: a classic-CAN-only build (8) cannot authenticate")
 
 #define FC_STATUS_ENUM_ITEM(name, msg) name,
 typedef enum { FC_STATUS_LIST(FC_STATUS_ENUM_ITEM) FC_STATUS_COUNT } fc_status;
