@@ -120,6 +120,15 @@ static int transmit(const pyfc_bus_net *net, pyfc_bus_node *nd, int self, const 
     return 1;
 }
 
+/* Codec._message: the frame as sent, secured when authentication is on */
+static fc_status wire(const pyfc_bus_net *net, fc_can_frame *f, long tick)
+{
+    if (!net->auth)
+        return FC_OK;
+    fc_can_frame inner = *f;
+    return fc_secoc_protect(&net->secoc, &inner, tick, f);
+}
+
 /* Node.transmit: the event trigger, the state frames, Transmitter.send. */
 static fc_status node_transmit(const pyfc_bus_net *net, pyfc_bus_node *nd, int self, long tick, double t,
                                bus_t *bus, int *stage)
@@ -147,7 +156,9 @@ static fc_status node_transmit(const pyfc_bus_net *net, pyfc_bus_node *nd, int s
     long marked = 0;
     for (int p = 0; p < parts; p++) {
         unsigned oor = 0;
-        const fc_status st = fc_can_pack_state(&net->codec, nd->id, p, x, (uint8_t)(tick & 0xFF), &frames[p], &oor);
+        fc_status st = fc_can_pack_state(&net->codec, nd->id, p, x, (uint8_t)(tick & 0xFF), &frames[p], &oor);
+        if (st == FC_OK)
+            st = wire(net, &frames[p], tick);
         if (st != FC_OK) {
             *stage = PYFC_BUS_STAGE_STATE;
             return st;
@@ -175,6 +186,8 @@ static void node_absorb(pyfc_bus_node *nd, const pyfc_bus_slot *s, long tick)
     if (s->status != FC_OK) {
         if (s->status == FC_E_CAN_CRC)
             nd->rx.crc++;
+        else if (s->status == FC_E_AUTH)
+            nd->rx.auth++;
         else if (s->status == FC_E_CAN_DLC)
             nd->rx.dlc++;
         else
@@ -226,10 +239,16 @@ int pyfc_bus_run(pyfc_bus_net *net, pyfc_bus_node *nodes, fc_agent *agents, cons
         /* the master: SYNC and the reference (never faulted) */
         fc_can_frame f;
         (void)fc_can_pack_sync(counter, &f);
+        if ((st = wire(net, &f, tick)) != FC_OK) {
+            *stage = PYFC_BUS_STAGE_REFERENCE;
+            return (int)st;
+        }
         int ok = bus_put(&bus, &f, -1);
         for (int p = 0; ok && p < net->codec.reference.parts; p++) {
             unsigned oor = 0;
             st = fc_can_pack_reference(&net->codec, p, yr + k * yr_stride, counter, &f, &oor);
+            if (st == FC_OK)
+                st = wire(net, &f, tick);
             if (st != FC_OK) {
                 *stage = PYFC_BUS_STAGE_REFERENCE;
                 return (int)st;
@@ -251,7 +270,9 @@ int pyfc_bus_run(pyfc_bus_net *net, pyfc_bus_node *nodes, fc_agent *agents, cons
             }
         }
         for (int j = 0; j < bus.len; j++) /* decoding is pure: once for every receiver */
-            bus_slots[j].status = (int)fc_can_unpack(&net->codec, &bus_slots[j].frame, &bus_slots[j].msg);
+            bus_slots[j].status = (int)(net->auth ? fc_secoc_unpack(&net->secoc, &net->codec, &bus_slots[j].frame,
+                                                                     tick, &bus_slots[j].msg, NULL)
+                                                   : fc_can_unpack(&net->codec, &bus_slots[j].frame, &bus_slots[j].msg));
         /* every node hears the others, steps, and advances its plant */
         for (int i = 0; i < N; i++) {
             pyfc_bus_node *nd = &nodes[i];

@@ -63,7 +63,7 @@ typedef struct {
 } pyfc_bus_tx;
 
 typedef struct {
-    long frames, sync, crc, dlc, id; /* frames heard; decode failures by status */
+    long frames, sync, crc, dlc, id, auth; /* frames heard; decode failures by status (auth: FC_E_AUTH) */
 } pyfc_bus_rx;
 
 typedef struct {
@@ -104,6 +104,8 @@ typedef struct {
     long delay; /* ticks every frame is late */
     int substeps;
     fc_plant_real dt; /* the plant's; the controllers take (fc_real)dt */
+    int auth;         /* 1: every frame secured with `secoc` (fc_secoc_init'ed by the caller) */
+    fc_secoc secoc;
     long master_sent, master_out_of_range; /* kept by the loop */
 } pyfc_bus_net;
 

@@ -81,6 +81,17 @@ def _probability(text: str) -> float:
     return v
 
 
+ATTACKS = ("forge", "replay", "preempt")
+
+
+def _attacks(text: str) -> tuple[str, ...]:
+    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
+    bad = [k for k in kinds if k not in ATTACKS]
+    if not kinds or bad:
+        raise argparse.ArgumentTypeError(f"--attack takes a comma list of {', '.join(ATTACKS)}, got {text!r}")
+    return kinds
+
+
 def _fault_text(entry) -> str:
     return ":".join([str(entry[0])] + [f"{t:g}" for t in entry[1:]])
 
@@ -188,15 +199,24 @@ def _link(args):
                       event_max_interval=args.event_max_interval, bitrate=args.bitrate, data_bitrate=args.data_bitrate)
 
 
+def _auth(sc, args):
+    """The run's Auth (pyfc.can.auth): the scenario's [can] auth and --auth-key FILE (alone, it turns
+    authentication on); the key from the file or PYFC_AUTH_KEY, never from the scenario."""
+    from .can.auth import resolve
+    return resolve(sc.can.auth, args.auth_key)
+
+
 def _bus_report(sc, dt: float, args, stats: dict | None) -> dict:
     """The bus model's load for this scenario and encoding, plus frame statistics when frames were sent."""
     from .can import busload
     from .can.codec import Codec
 
     enc = _link(args).encoding(sc)
-    rep = busload.load(sc.n_agents, sc.order, dt, args.bitrate, cdc=Codec(sc.order, enc),
+    auth = getattr(args, "auth", None)
+    rep = busload.load(sc.n_agents, sc.order, dt, args.bitrate, cdc=Codec(sc.order, enc, auth=auth),
                        data_bitrate=args.data_bitrate)
     rep["encoding"] = enc.describe()
+    rep["auth"] = None if auth is None else auth.describe()  # the MAC and its length, never the key
     if stats is not None:
         rep["frames"] = stats
     return rep
@@ -206,7 +226,8 @@ def _bus_line(rep: dict) -> str:
     line = (f"bus: {rep['frames_per_s']:.0f} frames/s, {rep['bits_per_s'] / 1000:.1f} kbit/s worst case, "
             f"{rep['load_percent']:.1f} % of {rep['bitrate'] / 1e6:g} Mbit/s"
             + (f" (CAN FD, data {rep['data_bitrate'] / 1e6:g} Mbit/s)" if rep.get("fd") else "")
-            + f"; {rep['encoding']}")
+            + f"; {rep['encoding']}"
+            + (f"; authenticated (AES-128-CMAC, {rep['auth']['mac_bytes']}-byte MAC)" if rep.get("auth") else ""))
     if not rep["fits"]:
         line += "  WARNING: this scenario does not fit on the bus at this bitrate"
     return line
@@ -339,6 +360,11 @@ def cmd_run(args) -> int:
     dt = args.dt or sc.dt
     stats = None
     steps = _check_args(sc, args, args.record_every)
+    args.auth = _auth(sc, args)
+    if args.auth is not None and args.bus not in ("virtual", "codec"):
+        raise ValueError("authenticated frames need frames: use --bus virtual or codec (or pyfc sil)")
+    if args.attack and args.bus != "virtual":
+        raise ValueError("--attack runs on the in-process bus: use --bus virtual")
     out = _OutFile(args.out)
     try:
         if args.bus in ("virtual", "codec"):
@@ -346,9 +372,15 @@ def cmd_run(args) -> int:
             from .can.inprocess import run_virtual
             bar = Progress(steps)
             try:
+                extra = {}
+                if args.attack:
+                    from .can.attack import Attacker
+                    attacks = args.attack
+                    extra["attacker"] = lambda bus: Attacker(bus, sc, _link(args).encoding(sc), attacks,
+                                                             real=args.real, auth_like=args.auth)
                 run = run_virtual if args.bus == "virtual" else run_codec
                 result, stats = run(sc, steps, dt, _link(args), _faults(args), progress=bar,
-                                    record_every=args.record_every, real=args.real)
+                                    record_every=args.record_every, real=args.real, auth=args.auth, **extra)
             finally:
                 bar.close()
         else:
@@ -422,13 +454,14 @@ def cmd_sil(args) -> int:
 
     sc = scenario_mod.load(args.scenario)
     steps = _check_args(sc, args)
+    args.auth = _auth(sc, args)
     out = _OutFile(args.out)
     try:
         bar = Progress(steps)
         try:
             result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, _link(args),
                                     _faults(args), wait=args.wait, progress=bar, real=args.real,
-                                    master_loss=args.master_loss)
+                                    master_loss=args.master_loss, auth=args.auth)
         finally:
             bar.close()
         return _report(sc, result, stats, args, args.dt or sc.dt, out,
@@ -503,6 +536,9 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--event-threshold", type=_nonnegative, default=0.0,
                        help="send a state only when it moved more than this since the last sent one (0: every tick)")
         g.add_argument("--event-max-interval", type=_positive, default=0.5, help="s: send at least this often")
+        g.add_argument("--auth-key", metavar="FILE",
+                       help="authenticate every frame (AES-128-CMAC, SecOC style; docs/can.md) with the key in FILE "
+                            "(32 hex digits); without it a scenario's [can] auth takes the key from $PYFC_AUTH_KEY")
 
     r = sub.add_parser("run", help="simulate one scenario and print per-agent metrics")
     common(r)
@@ -515,6 +551,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "and python-can's virtual bus; codec: the same frame path inside the C loop (bit-identical "
                         "to virtual, at C speed)")
     bus_options(r)
+    r.add_argument("--attack", type=_attacks, default=(), metavar="KINDS",
+                   help="with --bus virtual: an attacker on the bus each tick, KINDS a comma list of forge (a state "
+                        "of agent 1 under a wrong key), replay (agent 1's frame of 10 ticks before), preempt "
+                        "(agent 1's next counter, no key); docs/can.md")
     r.set_defaults(func=cmd_run)
     sil = sub.add_parser("sil", help="lockstep SIL: one process per agent over SocketCAN or UDP multicast")
     common(sil)

@@ -38,11 +38,10 @@ def fd_frame_bits(length: int) -> tuple[int, int]:
 def per_tick(n_agents: int, order: int, pinned: bool = True, cdc=None) -> list[tuple[int, bool]]:
     """(length, fd) of the frames of one tick: SYNC, reference, and every agent's states."""
     cdc = codec_mod.Codec(order) if cdc is None else cdc
-    fd_ref, fd_state = bool(cdc._c.reference.fd), bool(cdc._c.state.fd)
-    frames = [(1, False)]
+    frames = [cdc.wire("sync")]  # authenticated: every frame secured, CAN FD
     if pinned:
-        frames += [(cdc.reference_dlc, fd_ref)] * cdc.reference_parts
-    frames += [(cdc.state_dlc, fd_state)] * (n_agents * cdc.state_parts)
+        frames += [cdc.wire("reference")] * cdc.reference_parts
+    frames += [cdc.wire("state")] * (n_agents * cdc.state_parts)
     return frames
 
 

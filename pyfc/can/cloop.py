@@ -37,19 +37,21 @@ class CodecLoop:
     with its link tables, random stream, faults and plant state; the controllers. real: the
     agents' arithmetic (pyfc._backend), which the codec and link tables use too."""
 
-    def __init__(self, sc, dt: float, link: LinkConfig, faults: Faults, real: str = "float64"):
+    def __init__(self, sc, dt: float, link: LinkConfig, faults: Faults, real: str = "float64", auth=None):
         faults.validate()
         link.check()
         sc = link.deploy(sc, real)  # as Node: the controller's state resolution is this encoding's rounding
         N, n = sc.n_agents, sc.order
         self.sc, self.dt, self.N, self.n = sc, float(dt), N, n
-        self.codec = Codec(n, link.encoding(sc), real)
+        self.codec = Codec(n, link.encoding(sc), real, auth)
         self.be = be = self.codec.be
         ffi, blib = be.ffi, be.lib
         self.ctrl = Controllers(sc.configs, sc.graph, real=real)
         self.net = net = ffi.new("pyfc_bus_net *")
         net.n_agents, net.order = N, n
         net.codec = self.codec._c[0]
+        if auth is not None:  # the codec's instance, copied (a plain struct: the built-in CMAC)
+            net.auth, net.secoc = 1, self.codec._s[0]
         net.rates = ffi.new("pyfc_fault_rates *", (float(faults.loss), float(faults.corrupt),
                                                    float(faults.duplicate)))[0]
         net.delay, net.substeps, net.dt = faults.delay_ticks, sc.substeps, self.dt
@@ -125,21 +127,21 @@ class CodecLoop:
             nd = self.nodes[i]
             tx = {k: int(getattr(nd.tx, k)) for k in TX_STATS}
             rx = {"frames": int(nd.rx.frames), "sync": int(nd.rx.sync), "FC_E_CAN_CRC": int(nd.rx.crc),
-                  "FC_E_CAN_DLC": int(nd.rx.dlc), "FC_E_CAN_ID": int(nd.rx.id)}
+                  "FC_E_CAN_DLC": int(nd.rx.dlc), "FC_E_CAN_ID": int(nd.rx.id), "FC_E_AUTH": int(nd.rx.auth)}
             agents.append(node_stats(i + 1, tx, rx, nd.links, nd.reference))
         return {"master_sent": int(self.net.master_sent), "master_out_of_range": int(self.net.master_out_of_range),
                 "agents": agents}
 
 
 def run_codec(sc, steps: int, dt: float, link: LinkConfig, faults: Faults, progress=None, record_every: int = 1,
-              real: str = "float64"):
+              real: str = "float64", auth=None):
     """run_virtual's run (Result, stats), with the frame path in C: the same Recorder, fed a
     chunk of ticks per C call (record_every K keeps every K-th sample, the metrics use every tick).
     real: the agents' arithmetic, on pyfc._core or pyfc._core_f32 (the plant in double either way)."""
     from ..sim import CHUNKS, Recorder, _reference_rows, check_record_every, chunk_ticks, reference_at_ticks, rules_of
 
     record_every = check_record_every(record_every)
-    loop = CodecLoop(sc, dt, link, faults, real)
+    loop = CodecLoop(sc, dt, link, faults, real, auth)
     N, n = sc.n_agents, sc.order
     rec = Recorder(scenario=sc.name, quantizer=sc.configs[0].quantizer.kind, dt=dt, steps=steps,
                    x0=np.stack([loop.state(i) for i in range(N)]), yr_of=reference_at_ticks(sc.reference, dt),

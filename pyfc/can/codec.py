@@ -39,6 +39,7 @@ class Decoded:
     first: int = 0
     invalid: int = 0  # bit k: values[k] arrived as "not available" (out of range at the sender; reads 0)
     c: object = dataclasses.field(default=None, repr=False, compare=False)  # the fc_can_message
+    tick: int | None = None  # authenticated frames: the freshness (tick) the MAC verified with
 
 
 def check(status: int, context: str) -> None:
@@ -51,8 +52,10 @@ class Codec:
     """The frames of a network of order n under an Encoding (the C core's fc_can_codec), packed
     and decoded in the arithmetic `real` (pyfc._backend: an agent's own fc_real)."""
 
-    def __init__(self, order: int, encoding: Encoding = DEFAULT, real: str = "float64"):
-        self.order, self.encoding = int(order), encoding
+    def __init__(self, order: int, encoding: Encoding = DEFAULT, real: str = "float64", auth=None):
+        """auth: a pyfc.can.auth.Auth, or None. With one, every frame is secured (fc_secoc): packed
+        with the tick as its freshness (the counter argument is then the tick), decoded given now."""
+        self.order, self.encoding, self.auth = int(order), encoding, auth
         if not 1 <= self.order <= lib.FC_MAX_ORDER:
             raise ValueError(f"order must be in 1..{lib.FC_MAX_ORDER}, got {order}")
         self.be = be = _backend.get(real)
@@ -64,6 +67,13 @@ class Codec:
         self.state_parts, self.reference_parts = self._c.state.parts, self._c.reference.parts
         self.state_dlc, self.reference_dlc = self._c.state.dlc, self._c.reference.dlc
         self.fd = bool(self._c.state.fd or self._c.reference.fd)
+        self._s = None
+        if auth is not None:
+            self._s = auth.secoc(be)
+            check(be.lib.fc_secoc_check_codec(self._s, self._c), f"authenticated frames ({encoding.describe()})")
+            self.fd = True  # secured frames are CAN FD
+            self._sec = ffi.new("fc_can_frame *")
+            self._tick = ffi.new("long *")
         self.out_of_range = 0  # frames packed with a value sent as "not available"
         self._f = ffi.new("fc_can_frame *")
         self._m = ffi.new("fc_can_message *")
@@ -74,14 +84,27 @@ class Codec:
     def default_ffi():
         return _backend.get("float64").ffi
 
-    def _message(self) -> can.Message:
+    def wire(self, kind: str) -> tuple[int, bool]:
+        """(data bytes, fd) of a frame of `kind` ("sync", "reference", "state") on the bus."""
+        inner = {"sync": (1, False), "reference": (self.reference_dlc, bool(self._c.reference.fd)),
+                 "state": (self.state_dlc, bool(self._c.state.fd))}[kind]
+        if self._s is None:
+            return inner
+        return self.be.lib.fc_secoc_length(inner[0], self.auth.mac_bytes), True
+
+    def _message(self, tick: int | None = None) -> can.Message:
         f = self._f
+        if self._s is not None:
+            if not 0 <= tick < 2**63:
+                raise ValueError(f"an authenticated frame's tick (its freshness) must be in 0..2^63 - 1, got {tick}")
+            check(self.be.lib.fc_secoc_protect(self._s, f, tick, self._sec), "authenticated frame")
+            f = self._sec
         return can.Message(arbitration_id=f.id, is_extended_id=False, is_fd=bool(f.fd), bitrate_switch=bool(f.fd),
                            dlc=f.dlc, data=bytes(self.be.ffi.buffer(f.data, f.dlc)))
 
     def sync(self, counter: int) -> can.Message:
         check(self.be.lib.fc_can_pack_sync(counter & 0xFF, self._f), "SYNC frame")
-        return self._message()
+        return self._message(counter)
 
     def _load(self, values, n: int, what: str) -> None:
         vals = np.asarray(values, dtype=np.float64).ravel()
@@ -90,12 +113,12 @@ class Codec:
         for k, v in enumerate(vals):
             self._v[k] = v
 
-    def _frames(self, pack, parts: int, context: str) -> list[can.Message]:
+    def _frames(self, pack, parts: int, context: str, tick: int) -> list[can.Message]:
         out, marked = [], 0
         for part in range(parts):
             check(pack(part), context)
             marked += self._oor[0] != 0
-            out.append(self._message())
+            out.append(self._message(tick))
         self.out_of_range += marked  # counted once every part is packed
         return out
 
@@ -104,17 +127,18 @@ class Codec:
         self._load(values, self.order + 1, "reference frame")
         pack = self.be.lib.fc_can_pack_reference
         return self._frames(lambda p: pack(self._c, p, self._v, counter & 0xFF, self._f, self._oor),
-                            self.reference_parts, "reference frame")
+                            self.reference_parts, "reference frame", counter)
 
     def state(self, agent: int, values, counter: int) -> list[can.Message]:
         """Every state frame of one agent's x_1..x_n."""
         self._load(values, self.order, f"state frame of agent {agent}")
         pack = self.be.lib.fc_can_pack_state
         return self._frames(lambda p: pack(self._c, agent, p, self._v, counter & 0xFF, self._f, self._oor),
-                            self.state_parts, f"state frame of agent {agent}")
+                            self.state_parts, f"state frame of agent {agent}", counter)
 
-    def decode(self, msg: can.Message) -> Decoded:
-        """Checks and decodes; raises FrameError (ID, DLC, CRC) otherwise."""
+    def decode(self, msg: can.Message, now: int | None = None) -> Decoded:
+        """Checks and decodes; raises FrameError (ID, DLC, CRC; with auth also AUTH) otherwise.
+        now: the receiver's tick, which an authenticated codec needs to reconstruct the freshness."""
         if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
             raise FrameError(lib.FC_E_CAN_ID)
         if msg.dlc > MAX_DATA or len(msg.data) < msg.dlc:
@@ -123,12 +147,20 @@ class Codec:
         f.id, f.dlc, f.fd = msg.arbitration_id, msg.dlc, 1 if msg.is_fd else 0
         ffi = self.be.ffi
         ffi.memmove(f.data, bytes(msg.data[: msg.dlc]).ljust(MAX_DATA, b"\0"), MAX_DATA)
-        st = self.be.lib.fc_can_unpack(self._c, f, self._m)
+        tick = None
+        if self._s is None:
+            st = self.be.lib.fc_can_unpack(self._c, f, self._m)
+        else:
+            if now is None:
+                raise TypeError("an authenticated codec decodes a frame given now (the receiver's tick)")
+            st = self.be.lib.fc_secoc_unpack(self._s, self._c, f, int(now), self._m, self._tick)
         if st != lib.FC_OK:
             raise FrameError(st)
+        if self._s is not None:
+            tick = int(self._tick[0])
         m = self._m
         return Decoded(KIND[m.kind], m.agent, m.part, m.counter, tuple(m.value[k] for k in range(m.count)),
-                       m.first, m.invalid, ffi.new("fc_can_message *", m[0]))
+                       m.first, m.invalid, ffi.new("fc_can_message *", m[0]), tick)
 
 
 def counter_tick(counter: int, now: int) -> int:

@@ -100,6 +100,7 @@ class Encoding:
 
     state: Group = Group()
     reference: Group = Group()
+    auth: int | None = None  # [can] auth: the MAC bytes asked for (None: no authentication); the key is never here
 
     @property
     def fd(self) -> bool:
@@ -109,7 +110,7 @@ class Encoding:
         """This encoding with some choices replaced (the CLI's --state-encoding, --state-lsb, ...). A
         new encoding without an lsb keeps the old lsb only if the encoding is the same."""
         return Encoding(_override(self.state, state_encoding, state_lsb),
-                        _override(self.reference, reference_encoding, reference_lsb))
+                        _override(self.reference, reference_encoding, reference_lsb), self.auth)
 
     def describe(self) -> str:
         return f"states {self.state.describe()}, reference {self.reference.describe()}"
@@ -165,13 +166,36 @@ def parse_table(table, order: int) -> Encoding:
             chosen = vals[0] if len(values) == 1 else tuple(vals)
         sub.done()
         groups[key] = Group(enc, chosen)
+    auth = _parse_auth(table)
     table.done()
     for key, n in (("state", order), ("reference", order + 1)):
         try:
             check_group(groups[key], n)
         except ValueError as exc:
             table.fail(key, str(exc))
-    return Encoding(groups["state"], groups["reference"])
+    return Encoding(groups["state"], groups["reference"], auth)
+
+
+def _parse_auth(table):
+    """[can] auth = true | false, or auth.mac_bytes = 4..16 (a table: on). None: off."""
+    from .auth import MAC_DEFAULT, MAC_MAX, MAC_MIN
+
+    if "auth" not in table.data:
+        return None
+    raw = table.data["auth"]
+    if isinstance(raw, bool):
+        table.get("auth")
+        return MAC_DEFAULT if raw else None
+    if not isinstance(raw, dict):
+        table.fail("auth", f"must be true, false or a table (auth.mac_bytes = {MAC_MIN}..{MAC_MAX}), got {raw!r}")
+    sub = table.sub("auth")
+    if "key" in raw:
+        sub.fail("key", "the key never goes in a scenario: pass --auth-key FILE or set PYFC_AUTH_KEY")
+    mac = sub.get("mac_bytes", MAC_DEFAULT, kind=int)
+    if not MAC_MIN <= mac <= MAC_MAX:
+        sub.fail("mac_bytes", f"must be an integer in {MAC_MIN}..{MAC_MAX} (the truncated MAC's bytes), got {mac}")
+    sub.done()
+    return mac
 
 
 def check_group(g: Group, n: int) -> None:

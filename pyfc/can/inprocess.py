@@ -22,22 +22,26 @@ def drain(bus: can.BusABC) -> list[can.Message]:
 
 
 def run_virtual(sc, steps: int, dt: float, link: LinkConfig, faults: Faults, progress=None, record_every: int = 1,
-                real: str = "float64"):
+                real: str = "float64", auth=None, attacker=None):
     """The run and its frame statistics. The agents' states, controls and estimates go
     into one Recorder (pyfc/record.py), a chunk of ticks at a time: record_every K keeps
     every K-th sample, the metrics use every tick. real: the controllers' arithmetic
-    (the scenario as given: the caller deploys it, Scenario.deployed)."""
+    (the scenario as given: the caller deploys it, Scenario.deployed). auth: a pyfc.can.auth.Auth
+    (every frame secured) or None. attacker: a callable attacker(bus) -> object with .tick(k),
+    the attack's node on the bus (pyfc.can.attack), which sends after the master, before the agents."""
     from ..sim import Recorder, check_record_every, chunk_ticks, reference_at_ticks, rules_of
 
     record_every = check_record_every(record_every)
     channel = f"pyfc-{uuid.uuid4().hex[:8]}"
-    codec = Codec(sc.order, link.encoding(sc), real)  # the master encodes in the run's arithmetic too
+    codec = Codec(sc.order, link.encoding(sc), real, auth)  # the master encodes in the run's arithmetic too
     protocol = can.CanProtocol.CAN_FD if codec.fd else can.CanProtocol.CAN_20
-    buses = [can.Bus(interface="virtual", channel=channel, protocol=protocol) for _ in range(sc.n_agents + 1)]
+    buses = [can.Bus(interface="virtual", channel=channel, protocol=protocol)
+             for _ in range(sc.n_agents + 1 + (attacker is not None))]
     try:
-        master = Master(sc, buses[-1], codec)
-        nodes = [Node(sc, i, buses[i], link, faults, steps, dt, record=False, real=real)
+        master = Master(sc, buses[sc.n_agents], codec)
+        nodes = [Node(sc, i, buses[i], link, faults, steps, dt, record=False, real=real, auth=auth)
                  for i in range(sc.n_agents)]
+        attack = None if attacker is None else attacker(buses[-1])
         views = [node.agent.estimate_views() for node in nodes]
         n, rules = sc.order, rules_of(sc.configs, sc.order)
         M = int(rules.max(initial=0))
@@ -55,6 +59,8 @@ def run_virtual(sc, steps: int, dt: float, link: LinkConfig, faults: Faults, pro
                     rec.commit(j)
                 buf, j = rec.next_chunk(min(chunk, steps - k)), 0
             master.tick(k, dt)
+            if attack is not None:
+                attack.tick(k)
             try:
                 for node in nodes:
                     node.transmit(k)  # a non-finite state fails here (out of range is sent as such)
@@ -78,9 +84,11 @@ def run_virtual(sc, steps: int, dt: float, link: LinkConfig, faults: Faults, pro
             if progress is not None and k % every == 0:
                 progress(k)
         rec.commit(j)
-        drain(buses[-1])
+        drain(buses[sc.n_agents])
         stats = {"master_sent": master.sent, "master_out_of_range": master.out_of_range,
                  "agents": [n.stats() for n in nodes]}
+        if attack is not None:
+            stats["attacker_sent"] = dict(attack.sent)
         return rec.finish(failure), stats
     finally:
         for b in buses:

@@ -69,20 +69,22 @@ def node_stats(agent: int, tx: dict, rx: dict, links, reference) -> dict:
     rx = {"frames": rx["frames"], **routing_stats(links), "sync": rx["sync"], "reference": ref["accepted"],
           "stale_reference": ref["stale"], "reference_out_of_range": ref["out_of_range"],
           "FC_E_CAN_CRC": rx["FC_E_CAN_CRC"], "FC_E_CAN_DLC": rx["FC_E_CAN_DLC"], "FC_E_CAN_ID": rx["FC_E_CAN_ID"],
+          "FC_E_AUTH": rx.get("FC_E_AUTH", 0),  # authenticated frames whose MAC did not verify
           "lost_sync_ticks": rx.get("lost_sync_ticks", 0)}  # the SIL's agents only (pyfc/can/sil.py)
     return {"agent": agent, "tx": dict(tx), "rx": rx, "links": link_stats(links)}
 
 
 class Node:
     def __init__(self, sc, i: int, bus: can.BusABC, link: LinkConfig, faults: Faults, steps: int, dt: float,
-                 record: bool = True, real: str = "float64"):
+                 record: bool = True, real: str = "float64", auth=None):
         """real: the controller's arithmetic (pyfc._backend), and the codec's and link tables' (an
-        agent encodes and decodes in its own fc_real); the plant runs in double either way."""
+        agent encodes and decodes in its own fc_real); the plant runs in double either way.
+        auth: a pyfc.can.auth.Auth (every frame secured and verified), or None."""
         sc = link.deploy(sc, real)  # the controller's state resolution: this encoding's rounding
         self.sc, self.i, self.id, self.bus, self.dt = sc, i, i + 1, bus, dt
         self.n = sc.order
         nb = sc.graph.neighbours(i)
-        self.codec = Codec(self.n, link.encoding(sc), real)
+        self.codec = Codec(self.n, link.encoding(sc), real, auth)
         self.agent = Agent(sc.configs[i], len(nb), real=real)
         self.mu = float(sc.graph.pinning[i])
         self.links = LinkTable(self.codec, [int(j) + 1 for j in nb], sc.graph.adjacency[i, nb], link.timeout_ticks(dt),
@@ -110,7 +112,7 @@ class Node:
             self.U = np.full(steps, np.nan)
             self.QU = np.full(steps, np.nan)
             self.X[0] = self.x
-        self.rx = {"frames": 0, "sync": 0, "FC_E_CAN_CRC": 0, "FC_E_CAN_DLC": 0, "FC_E_CAN_ID": 0}
+        self.rx = {"frames": 0, "sync": 0, "FC_E_CAN_CRC": 0, "FC_E_CAN_DLC": 0, "FC_E_CAN_ID": 0, "FC_E_AUTH": 0}
 
     # -- 1. transmit ------------------------------------------------------
     def transmit(self, k: int) -> None:
@@ -132,7 +134,7 @@ class Node:
         """Takes one received frame; returns what it carried (None if it failed its checks)."""
         self.rx["frames"] += 1
         try:
-            d = self.codec.decode(msg)
+            d = self.codec.decode(msg, k)
         except FrameError as exc:
             self.rx[exc.reason] = self.rx.get(exc.reason, 0) + 1
             return None

@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import _backend
 from .. import scenario as scenario_mod
+from .auth import Auth, key_from_env
 from .codec import Codec, FrameError, counter_tick
 from .faults import Faults
 from .master import Master, assemble
@@ -53,8 +54,14 @@ def agent_main(path: str) -> int:
     steps, dt, wait = cfg["steps"], cfg["dt"], cfg["wait"]
     link = LinkConfig(**cfg["link"])
     real = cfg.get("real", "float64")
-    bus = open_bus(cfg["bus"], fd=Codec(sc.order, link.encoding(sc)).fd, protocol_only=True)
-    node = Node(sc, cfg["index"], bus, link, Faults(**cfg["faults"]).validate(), steps, dt, real=real)
+    auth = None
+    if cfg.get("auth"):  # the key from this process's environment, set by the master; never in cfg
+        key = key_from_env()
+        if key is None:
+            raise ValueError("authenticated SIL: the agent process got no key in its environment")
+        auth = Auth(key, cfg["auth"]["mac_bytes"])
+    bus = open_bus(cfg["bus"], fd=Codec(sc.order, link.encoding(sc), auth=auth).fd, protocol_only=True)
+    node = Node(sc, cfg["index"], bus, link, Faults(**cfg["faults"]).validate(), steps, dt, real=real, auth=auth)
     print("ready", flush=True)
     synced: set[int] = set()
     failure = None
@@ -84,7 +91,7 @@ def agent_main(path: str) -> int:
                 if d is not None and d.kind in ("sync", "reference"):  # the master, not anyone's traffic
                     last_heard = time.monotonic()
                 if d is not None and d.kind == "sync":  # the master may be ahead of this agent
-                    synced.add(counter_tick(d.counter, k + 128))
+                    synced.add(counter_tick(d.counter, k + 128) if d.tick is None else d.tick)
             node.step(k)
             synced = {j for j in synced if j > k}
     except Exception as exc:  # reported to the master in the record
@@ -100,9 +107,10 @@ def agent_main(path: str) -> int:
 # ------------------------------------------------------------------ master side
 def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float | None, dt: float | None,
             link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64",
-            master_loss: float = 0.0):
+            master_loss: float = 0.0, auth=None):
     """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32.
-    master_loss: the probability that each SYNC or reference frame is dropped (seeded by faults.seed)."""
+    master_loss: the probability that each SYNC or reference frame is dropped (seeded by faults.seed).
+    auth: a pyfc.can.auth.Auth; its key reaches the agent processes through their environment only."""
     if not 0.0 <= master_loss <= 1.0:
         raise ValueError(f"master_loss must be a probability in [0, 1], got {master_loss}")
     if os.path.exists(scenario):  # a file: the agents run elsewhere
@@ -119,7 +127,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
         raise ValueError("the virtual bus lives in one process: use pyfc run --bus virtual")
     if kind == "udp_multicast" and "@" not in bus_spec:  # a port of our own, so runs do not mix
         bus_spec = f"udp_multicast:{kw['channel']}@{random.randint(20000, 60000)}"
-    codec = Codec(sc.order, link.encoding(sc), real)  # the master encodes in the agents' arithmetic
+    codec = Codec(sc.order, link.encoding(sc), real, auth)  # the master encodes in the agents' arithmetic
     bus = open_bus(bus_spec, fd=codec.fd, protocol_only=True)
     work = tempfile.mkdtemp(prefix="pyfc-sil-")
     procs = []
@@ -127,14 +135,16 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
         for i in range(sc.n_agents):
             cfg = {"scenario": scenario, "quantizer": quantizer, "real": real, "index": i, "bus": bus_spec,
                    "steps": steps, "dt": dt, "wait": wait, "link": dataclasses.asdict(link), "faults": dataclasses.asdict(faults),
-                   "out": os.path.join(work, f"agent{i + 1}.npz")}
+                   "out": os.path.join(work, f"agent{i + 1}.npz"),
+                   "auth": None if auth is None else {"mac_bytes": auth.mac_bytes}}
             path = os.path.join(work, f"agent{i + 1}.json")
             with open(path, "w") as f:
                 json.dump(cfg, f)
             # run from the work folder: `python -m` puts the cwd first on sys.path, and a
             # source checkout there would shadow the installed (compiled) package
+            env = None if auth is None else {**os.environ, **auth.env()}
             procs.append(subprocess.Popen([sys.executable, "-m", "pyfc.can.sil", "agent", path],
-                                          stdout=subprocess.PIPE, text=True, cwd=work))
+                                          stdout=subprocess.PIPE, text=True, cwd=work, env=env))
         for p in procs:
             line = p.stdout.readline().strip()
             if line != "ready":
@@ -156,7 +166,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
                     continue
                 seen["frames"] += 1
                 try:
-                    d = codec.decode(m)
+                    d = codec.decode(m, k)
                 except FrameError:
                     continue
                 if d.kind == "state" and counter_tick(d.counter, k + 1) == k:
