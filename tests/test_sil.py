@@ -253,3 +253,28 @@ def test_sil_with_random_payloads_on_a_used_id_finishes(vcan0):
     result, stats = _flooded_sil(vcan0, ["-g", "5", "-I", "101", "-L", "8", "-D", "r"], 50 * DT)
     assert result is not None and len(stats["agents"]) == 3
     assert sum(a["rx"]["FC_E_CAN_CRC"] for a in stats["agents"]) > 0, stats["agents"]
+
+
+def test_sil_with_authenticated_frames_over_udp_multicast_is_bit_identical(netns_run, tmp_path):
+    """The contract's `pyfc sil SCENARIO --bus udp_multicast --auth-key FILE --duration T --json`: every
+    frame secured, the key handed to the agent processes through their environment; the run is the
+    virtual bus's with the same key, bit for bit, and nothing fails its MAC."""
+    from pyfc.can.auth import Auth
+
+    key = bytes(range(16, 32))
+    (tmp_path / "key.hex").write_text(key.hex() + "\n")
+    sc = scenario.load("example1")
+    ref, _ = run_virtual(sc, int(DURATION / DT), DT, LinkConfig(), Faults(), auth=Auth(key))
+    out = netns_run([sys.executable, "-m", "pyfc.cli", "sil", "example1", "--bus", "udp_multicast",
+                     "--auth-key", tmp_path / "key.hex", "--duration", str(DURATION), "--wait", "20", "--json",
+                     "--out", tmp_path / "sil.npz"], cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert key.hex() not in out.stdout + out.stderr
+    m = json.loads(out.stdout)
+    assert "failure" not in m and m["bus"]["auth"] == {"mac": "AES-128-CMAC", "mac_bytes": 8}
+    assert m["bus"]["frames"]["ticks_with_missing_states"] == 0
+    assert all(a["rx"]["FC_E_AUTH"] == 0 and a["rx"]["sync"] >= int(DURATION / DT)
+               for a in m["bus"]["frames"]["agents"])
+    with np.load(tmp_path / "sil.npz") as f:
+        sil = {k: f[k] for k in ("x", "u", "qu")}
+    assert_identical(SimpleNamespace(**sil), ref)
