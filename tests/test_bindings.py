@@ -11,7 +11,8 @@ HEADERS = pathlib.Path(__file__).resolve().parents[1] / "c_core" / "include" / "
 def public_functions():
     text = "\n".join(p.read_text() for p in HEADERS.glob("*.h"))
     text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
-    return sorted(set(re.findall(r"^\s*(?:const\s+)?\w+\s*\*?\s*(fc_\w+)\s*\(", text, re.M)))
+    # not a function-pointer typedef (typedef fc_status (*fc_secoc_mac_fn)(...))
+    return sorted(set(re.findall(r"^\s*(?!typedef\b)(?:const\s+)?\w+\s*\*?\s*(fc_\w+)\s*\(", text, re.M)))
 
 
 def test_every_public_function_is_bound():

@@ -15,7 +15,8 @@
 #      and the undefined symbols (libm / libc / compiler runtime).
 #   --check: exit 1 if the worst-case stack of fc_agent_step exceeds --budget
 #      (default 1024 bytes), if any frame is dynamic or the call graph has a
-#      cycle / indirect call, or if a heap or stdio symbol is referenced.
+#      cycle / indirect call reachable from the roots (fc_agent_step, ...), or if
+#      a heap or stdio symbol is referenced.
 #
 # Functions outside the core (libm, memcpy/memset) have no .su: each is
 # counted as LIBM_STACK bytes (default 128). Measured on newlib 4.x
@@ -116,6 +117,7 @@ function worst(f, depth,   own, best, bp, i, n, cs, c, w) {
     if (f in memo) return memo[f]
     if (depth > 200 || (f in onstack)) { cycle = cycle " " short(f); return 0 }
     onstack[f] = 1
+    if (f in indir) indirect = indirect " " short(f)
     if (f in sz) own = sz[f]; else { own = libm; ext[short(f)] = 1 }
     best = 0; bp = ""
     n = split(adj[f], cs, " ")
@@ -133,12 +135,12 @@ function worst(f, depth,   own, best, bp, i, n, cs, c, w) {
 /^node:/ {
     t = $0; sub(/.*title: "/, "", t); sub(/".*/, "", t)
     if (match($0, /[0-9]+ bytes/)) { b = substr($0, RSTART, RLENGTH); sub(/ bytes/, "", b); sz[t] = b + 0; byname[short(t)] = t }
-    if ($0 ~ /indirect/) indirect = indirect " " t
+    if ($0 ~ /indirect/) indir[t] = 1
 }
 /^edge:/ {
     s = $0; sub(/.*sourcename: "/, "", s); sub(/".*/, "", s)
     d = $0; sub(/.*targetname: "/, "", d); sub(/".*/, "", d)
-    if (d ~ /__indirect_call/) indirect = indirect " " short(s)
+    if (d ~ /__indirect_call/) { indir[s] = 1; anyind[short(s)] = 1 }
     if (index(" " adj[s] " ", " " d " ") == 0) adj[s] = adj[s] " " d
 }
 END {
@@ -154,6 +156,8 @@ END {
     printf "    external callees counted at %d B:%s\n", libm, e
     if (cycle != "") printf "    WARNING: recursion through:%s\n", cycle
     if (indirect != "") printf "    WARNING: indirect calls in:%s\n", indirect
+    o = ""; for (x in anyind) if (index(" " indirect " ", " " x " ") == 0) o = o " " x
+    if (o != "") printf "    not reached from these roots, indirect calls in:%s (fc_secoc: the firmware'"'"'s own MAC function, whose stack adds to theirs)\n", o
     printf "RESULT %d %d %d\n", result["fc_agent_step"], result["fc_network_step"], (cycle != "" || indirect != "")
 }'
 cg_out="$(awk -v libm="$LIBM_STACK" -v nroots=7 \
