@@ -53,6 +53,14 @@ $(B)/arm/main.o: main.c fw_config.h $(B)/fw_vectors.h $(HDRS)
 $(B)/fw.elf: $(FW_OBJS) link.ld
 	$(ARM_CC) $(FW_LDFLAGS) $(FW_OBJS) -lm -o $@
 
+# secoc_run.sh: the authenticated frames' cost, with CAN FD frame buffers (64 bytes)
+SECOC_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT -DFC_PLANT_FLOAT $(WARN) -ffunction-sections \
+                -fdata-sections -I$(CORE)/include -I$(CORE)/src
+$(B)/secoc_fw.elf: secoc_fw.c $(SRCS) $(HDRS) link.ld
+	@mkdir -p $(@D)
+	$(ARM_CC) $(SECOC_CFLAGS) -nostartfiles -T link.ld -Wl,--gc-sections --specs=nano.specs \
+	    -o $@ secoc_fw.c $(SRCS) -lm
+
 $(B)/insncount.so: insncount.c
 	@mkdir -p $(@D)
 	gcc -O2 -shared -fPIC -fvisibility=hidden -Wall -Wextra -o $@ $<

@@ -1,0 +1,113 @@
+/* secoc_fw.c - instructions per authenticated frame on the Cortex-M4F: N windows
+ * each of fc_secoc_protect, fc_secoc_unpack (verify) and, for comparison,
+ * fc_can_pack_state and fc_can_unpack, on example1's state frame (int24, 2 values,
+ * 8 bytes) with an 8-byte AES-128-CMAC (16 bytes on the wire). Built with CAN FD
+ * frame buffers (FC_CAN_MAX_DATA 64), unlike main.c's classic-only firmware; run by
+ * secoc_run.sh under qemu-system-arm -M mps2-an386 with the insncount plugin. */
+#include <stdint.h>
+
+#include "pyfc/fc.h"
+
+#define N 16
+
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+#define CPACR (*(volatile uint32_t *)0xE000ED88u)
+
+static int semihost(int op, const void *arg)
+{
+    register int r0 __asm__("r0") = op;
+    register const void *r1 __asm__("r1") = arg;
+    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+static void put(const char *s) { (void)semihost(0x04, s); }
+static void __attribute__((noreturn)) sh_exit(int status)
+{
+    (void)semihost(0x18, (const void *)(uintptr_t)(status == 0 ? 0x20026u : 0x20023u));
+    for (;;) {
+    }
+}
+
+volatile uint32_t fw_marker;
+void fw_bench_begin(void);
+void fw_bench_end(void);
+void __attribute__((noinline)) fw_bench_begin(void) { fw_marker = 1u; }
+void __attribute__((noinline)) fw_bench_end(void) { fw_marker = 2u; }
+
+static fc_can_codec codec;
+static fc_secoc sec;
+static fc_can_frame inner[N], secured[N];
+static fc_can_message msg;
+
+static int run(void)
+{
+    fc_can_layout s = {0}, r = {0};
+    s.encoding = FC_CAN_INT24;
+    s.n_values = 2;
+    r.encoding = FC_CAN_INT16;
+    r.n_values = 3;
+    for (int k = 0; k < FC_CAN_MAX_VALUES; k++) {
+        s.lsb[k] = 0x1p-20f;
+        r.lsb[k] = 0x1p-12f;
+    }
+    static const uint8_t key[16] = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6,
+                                    0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
+    if (fc_can_codec_init(&codec, &s, &r) != FC_OK || fc_secoc_init(&sec, key, 8) != FC_OK)
+        return 1;
+    const fc_real x[2] = {1.5f, -0.25f};
+    int bad = 0;
+    put("bench calib 1\n");
+    fw_bench_begin();
+    fw_bench_end();
+    put("bench pack_state 16\n");
+    for (int k = 0; k < N; k++) {
+        fw_bench_begin();
+        bad |= fc_can_pack_state(&codec, 1, 0, x, (uint8_t)(1000 + k), &inner[k], 0);
+        fw_bench_end();
+    }
+    put("bench protect 16\n");
+    for (int k = 0; k < N; k++) {
+        fw_bench_begin();
+        bad |= fc_secoc_protect(&sec, &inner[k], 1000 + k, &secured[k]);
+        fw_bench_end();
+    }
+    put("bench unpack 16\n");
+    for (int k = 0; k < N; k++) {
+        fw_bench_begin();
+        bad |= fc_can_unpack(&codec, &inner[k], &msg);
+        fw_bench_end();
+    }
+    put("bench verify 16\n");
+    for (int k = 0; k < N; k++) {
+        fw_bench_begin();
+        bad |= fc_secoc_unpack(&sec, &codec, &secured[k], 1000 + k, &msg, 0);
+        fw_bench_end();
+    }
+    put(bad ? "FAILED\n" : "done\n");
+    return bad != 0;
+}
+
+void Reset_Handler(void);
+void Fault_Handler(void);
+void __attribute__((noreturn)) Reset_Handler(void)
+{
+    CPACR |= 0xFu << 20;
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
+    for (uint32_t *src = &_sidata, *d = &_sdata; d < &_edata;)
+        *d++ = *src++;
+    for (uint32_t *d = &_sbss; d < &_ebss;)
+        *d++ = 0;
+    sh_exit(run());
+}
+void Fault_Handler(void)
+{
+    put("FAULT\n");
+    sh_exit(1);
+}
+
+typedef void (*fw_vector)(void);
+__attribute__((section(".vectors"), used)) static const fw_vector vectors[16] = {
+    (fw_vector)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
+    Fault_Handler, Fault_Handler, Fault_Handler, 0, 0, 0, 0, Fault_Handler, Fault_Handler, 0,
+    Fault_Handler, Fault_Handler,
+};
