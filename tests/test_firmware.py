@@ -63,3 +63,29 @@ def test_instruction_counts_positive(run):
     assert counts["step_n3"][1] > counts["step_n2"][1] > counts["quant_hyst"][2]
     # the closed form is the cheaper kernel (docs/performance.md)
     assert counts["step_n2"][1] < counts["step_n2_jets"][1] and counts["step_n3"][1] < counts["step_n3_jets"][1]
+
+
+SECOC_SH = RUN_SH.parent / "secoc_run.sh"
+
+
+def test_authenticated_frames_on_the_m4f_match_cryptography_and_are_counted(tmp_path):
+    """secoc_run.sh: fc_secoc on the Cortex-M4F (qemu). Its secured frame carries the MAC that the
+    `cryptography` package computes for the layout of docs/can.md, every verify passed ("done"),
+    and the instruction counts are reported (docs/can.md, "The cost")."""
+    from cryptography.hazmat.primitives.ciphers import algorithms
+    from cryptography.hazmat.primitives.cmac import CMAC
+
+    proc = subprocess.run(["bash", str(SECOC_SH)], env={"PATH": _path(), "B": str(tmp_path)},
+                          capture_output=True, text=True, timeout=150, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    frame = bytes.fromhex(re.search(r"^frame ([0-9a-f]+)$", proc.stdout, re.M).group(1))
+    assert len(frame) == 16 and frame[6] == 1000 % 256  # int24: 8 inner bytes (counter at 6), the 8-byte MAC
+    mac = CMAC(algorithms.AES(bytes.fromhex("2b7e151628aed2a6abf7158809cf4f3c")))
+    mac.update((0x101).to_bytes(2, "big") + frame[:8] + (1000).to_bytes(8, "big"))
+    assert frame[8:] == mac.finalize()[:8]
+    counts = {name: (int(lo), int(med), int(hi), int(n)) for name, lo, med, hi, n in
+              re.findall(r"^insns (\w+) min (\d+) median (\d+) max (\d+) \(n (\d+)\)", proc.stdout, re.M)}
+    assert set(counts) == {"pack_state", "protect", "unpack", "verify"}
+    assert all(0 < lo <= med <= hi and n == 16 for lo, med, hi, n in counts.values())
+    # the MAC (two AES blocks) dominates: more than ten times the codec's own work
+    assert counts["protect"][1] > 10 * counts["pack_state"][1] and counts["verify"][1] > 10 * counts["unpack"][1]

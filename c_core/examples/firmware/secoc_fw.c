@@ -3,7 +3,8 @@
  * fc_can_pack_state and fc_can_unpack, on example1's state frame (int24, 2 values,
  * 8 bytes) with an 8-byte AES-128-CMAC (16 bytes on the wire). Built with CAN FD
  * frame buffers (FC_CAN_MAX_DATA 64), unlike main.c's classic-only firmware; run by
- * secoc_run.sh under qemu-system-arm -M mps2-an386 with the insncount plugin. */
+ * secoc_run.sh under qemu-system-arm -M mps2-an386 with the insncount plugin. Prints
+ * "frame HEX" (the first secured frame: agent 1, tick 1000) and "done". */
 #include <stdint.h>
 
 #include "pyfc/fc.h"
@@ -83,6 +84,19 @@ static int run(void)
         bad |= fc_secoc_unpack(&sec, &codec, &secured[k], 1000 + k, &msg, 0);
         fw_bench_end();
     }
+    /* the first secured frame, for a check against another AES-CMAC (tests/test_firmware.py) */
+    static char line[8 + 2 * 64 + 2];
+    static const char hex[] = "0123456789abcdef";
+    int n = 0;
+    for (const char *p = "frame "; *p; p++)
+        line[n++] = *p;
+    for (int i = 0; i < secured[0].dlc; i++) {
+        line[n++] = hex[secured[0].data[i] >> 4];
+        line[n++] = hex[secured[0].data[i] & 15u];
+    }
+    line[n++] = '\n';
+    line[n] = '\0';
+    put(line);
     put(bad ? "FAILED\n" : "done\n");
     return bad != 0;
 }

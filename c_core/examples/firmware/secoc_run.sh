@@ -18,6 +18,7 @@ timeout 60 qemu-system-arm -M mps2-an386 -display none -monitor none -serial non
     -kernel "$B/secoc_fw.elf" -plugin "$B/insncount.so,start=$start,end=$end" \
     -d plugin -D "$B/secoc_plugin.log" </dev/null >"$B/secoc_out.txt"
 grep -q '^done$' "$B/secoc_out.txt" || { echo "secoc_run.sh: the firmware did not print done" >&2; cat "$B/secoc_out.txt"; exit 1; }
+grep '^frame ' "$B/secoc_out.txt"
 mapfile -t w < <(sed -n 's/^window [0-9]*: //p' "$B/secoc_plugin.log")
 i=0 calib=0
 while read -r _ name count; do
