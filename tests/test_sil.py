@@ -3,6 +3,7 @@ multicast and the in-process virtual bus give bit-for-bit the same run; the
 frames on vcan0 interoperate with can-utils and cantools. UDP multicast runs
 only inside a private network namespace (the netns_run fixture)."""
 import json
+import os
 import pathlib
 import re
 import shutil
@@ -265,11 +266,16 @@ def test_sil_with_authenticated_frames_over_udp_multicast_is_bit_identical(netns
     (tmp_path / "key.hex").write_text(key.hex() + "\n")
     sc = scenario.load("example1")
     ref, _ = run_virtual(sc, int(DURATION / DT), DT, LinkConfig(), Faults(), auth=Auth(key))
+    work = tmp_path / "tmp"  # the SIL's work folder (its agents' config files and records) goes here
+    work.mkdir()
     out = netns_run([sys.executable, "-m", "pyfc.cli", "sil", "example1", "--bus", "udp_multicast",
                      "--auth-key", tmp_path / "key.hex", "--duration", str(DURATION), "--wait", "20", "--json",
-                     "--out", tmp_path / "sil.npz"], cwd=tmp_path)
+                     "--out", tmp_path / "sil.npz"], cwd=tmp_path, env={**os.environ, "TMPDIR": str(work)})
     assert out.returncode == 0, out.stderr
     assert key.hex() not in out.stdout + out.stderr
+    written = [p for p in work.rglob("*") if p.is_file()]
+    assert any(p.suffix == ".json" for p in written)  # the agents' configs: without the key
+    assert not any(key.hex() in p.read_bytes().decode("latin-1") or key in p.read_bytes() for p in written)
     m = json.loads(out.stdout)
     assert "failure" not in m and m["bus"]["auth"] == {"mac": "AES-128-CMAC", "mac_bytes": 8}
     assert m["bus"]["frames"]["ticks_with_missing_states"] == 0
