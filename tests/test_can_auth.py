@@ -184,6 +184,7 @@ def test_with_auth_every_attack_is_rejected_counted_and_changes_nothing(ex1):
         # the replays verify (their own old tick) and the link table rejects them
         replays = dl["stale"] if a0["agent"] != 1 else d["own"]
         assert replays == sent["replay"] and dl["accepted"] == 0
+        assert dl["replayed"] == (sent["replay"] if a0["agent"] != 1 else 0)  # counted as such
         assert d["FC_E_CAN_CRC"] == d["FC_E_CAN_DLC"] == d["FC_E_CAN_ID"] == 0
 
 

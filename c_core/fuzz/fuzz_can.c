@@ -206,6 +206,7 @@ static void check_link(const fc_can_codec *c, fz_reader *r)
                                (s1.out_of_range - s0.out_of_range) + (s1.own - s0.own) +
                                (s1.foreign - s0.foreign) + (s1.not_neighbour - s0.not_neighbour);
             FZ_CHECK(moved == (o == FC_CAN_LINK_IGNORED ? 0 : 1), "outcome %d moved %ld counts", (int)o, moved);
+            FZ_CHECK(s1.replayed - s0.replayed <= s1.stale - s0.stale, "replayed counted outside stale");
         }
     }
 }

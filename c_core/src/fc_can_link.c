@@ -49,7 +49,7 @@ void fc_can_link_reset(fc_can_link *lt)
             lt->pending[b][p].parts = 0;
         }
     }
-    const fc_can_link_stats zero = {0, 0, 0, 0, 0, 0, 0, 0};
+    const fc_can_link_stats zero = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     lt->stats = zero;
 }
 
@@ -111,6 +111,7 @@ fc_can_link_outcome fc_can_link_accept(fc_can_link *lt, const fc_can_message *ms
     (void)fc_can_counter_tick(msg->counter, now + 1, &tick); /* cannot fail: now + 1 >= 1 */
     if (tick <= lt->tick[b] || tick < now - STALE_WINDOW) {
         lt->stats.stale++;
+        lt->stats.replayed++;
         return FC_CAN_LINK_STALE;
     }
     int found;

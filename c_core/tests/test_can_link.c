@@ -117,6 +117,7 @@ static void test_routing_stale_duplicates_and_not_available(void)
     CHECK(x[0] == R(0.5) && age[0] == 1 && a[0] == R(1)); /* the out-of-range state of tick 6 never counts */
     CHECK(lt.stats.accepted == 2 && lt.stats.stale == 2 && lt.stats.out_of_range == 1 && lt.stats.own == 1 &&
           lt.stats.foreign == 1 && lt.stats.not_neighbour == 1 && lt.stats.lost_events == 0);
+    CHECK(lt.stats.replayed == 1); /* the replay of tick 3, not the second copy held at tick 5 */
     /* a message of another kind is not this table's */
     fc_can_frame f;
     fc_can_message sync;
@@ -261,8 +262,10 @@ static void test_edges(void)
     CHECK(fc_can_link_accept(&lt, &m, 5) == FC_CAN_LINK_ACCEPTED);
     CHECK(fc_can_link_snapshot(&lt, 5, x, a, age) == FC_OK && age[0] == 0);
     const long stale = lt.stats.stale;
+    const long replayed = lt.stats.replayed;
     CHECK(fc_can_link_accept(&lt, &m, 5) == FC_CAN_LINK_STALE && lt.stats.stale == stale + 1);
     CHECK(fc_can_link_accept(&lt, &m, 6) == FC_CAN_LINK_STALE && lt.stats.stale == stale + 2);
+    CHECK(lt.stats.replayed == replayed + 2); /* its tick was already taken */
     /* timeout = 1: one tick without a new state is still alive, two are lost */
     CHECK(link_of(&lt, &c, 1) == FC_OK);
     m = state_msg(&c, 2, 0, x2, 5);

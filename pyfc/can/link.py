@@ -19,7 +19,7 @@ OUTCOMES = {lib.FC_CAN_LINK_ACCEPTED: "accepted", lib.FC_CAN_LINK_STALE: "stale"
             lib.FC_CAN_LINK_OUT_OF_RANGE: "out_of_range", lib.FC_CAN_LINK_OWN: "own",
             lib.FC_CAN_LINK_FOREIGN: "foreign", lib.FC_CAN_LINK_NOT_NEIGHBOUR: "not_neighbour",
             lib.FC_CAN_LINK_IGNORED: "ignored"}
-LINK_STATS = ("accepted", "stale", "out_of_range", "lost_events", "recoveries")
+LINK_STATS = ("accepted", "stale", "replayed", "out_of_range", "lost_events", "recoveries")
 ROUTING_STATS = ("own", "foreign", "not_neighbour")
 
 

@@ -10,7 +10,8 @@
  *     out_of_range: the frame is dropped, the last valid state stays;
  *   - its tick (the counter mapped to the latest tick <= now + 1: a neighbour
  *     may be one tick ahead) not newer than the last valid state's, or older
- *     than now - 255 -> stale; a second copy of a part already held -> stale
+ *     than now - 255 -> stale (counted in replayed too); a second copy of a part
+ *     already held -> stale
  *     (the first copy wins);
  *   - else the part is held until its tick is complete.
  * At the control instant (fc_can_link_snapshot) each slot takes its newest
@@ -52,6 +53,8 @@ typedef struct {
 typedef struct {
     long accepted, stale, out_of_range, lost_events, recoveries;
     long own, foreign, not_neighbour; /* state tables only */
+    long replayed; /* of stale: a tick the slot had already taken (a replay, or a copy arriving after its
+                      tick was used), as opposed to a second copy of a part still held */
 } fc_can_link_stats;
 
 typedef enum {
