@@ -527,7 +527,7 @@ def cmd_replay(args) -> int:
     if args.plot:
         _check_plot_file(args.plot)
     rep = replay.replay(replay.read_log(args.log), sc, enc, args.bitrate, args.data_bitrate,
-                        source=f"LOG {args.log!r}")
+                        source=f"LOG {args.log!r}", auth=_auth(sc, args))
     out = replay.public(rep)
     if args.plot:
         replay.plot(rep, args.plot)
@@ -681,6 +681,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--state-lsb", type=_positive, help="value of one count of every state signal (fixed point)")
     rp.add_argument("--reference-encoding", choices=ENCODINGS, help="as --state-encoding, for y_r^(k)")
     rp.add_argument("--reference-lsb", type=_positive, help="value of one count of y_r^(k) (fixed point)")
+    rp.add_argument("--auth-key", metavar="FILE",
+                    help="the recorded run's authentication key (32 hex digits): every frame's MAC is verified")
     rp.set_defaults(func=cmd_replay, timeout=0.1, event_threshold=0.0, event_max_interval=0.5)
     c = sub.add_parser("compare", help="run all three quantizers; the paper's Table 1/2 beside ours")
     common(c)

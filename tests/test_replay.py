@@ -30,7 +30,7 @@ from pyfc.can.node import LinkConfig
 from pyfc.can.replay import replay
 from pyfc.cli import main
 
-CAUSES = {"FC_E_CAN_ID", "FC_E_CAN_DLC", "FC_E_CAN_CRC", "foreign", "duplicate", "stale", "out_of_range"}
+CAUSES = {"FC_E_CAN_ID", "FC_E_CAN_DLC", "FC_E_CAN_CRC", "FC_E_AUTH", "foreign", "duplicate", "stale", "out_of_range"}
 
 
 def bits_classic(dlc: int, extended: bool = False) -> int:
@@ -40,15 +40,15 @@ def bits_classic(dlc: int, extended: bool = False) -> int:
     return fixed + 8 * dlc + (stuffed + 8 * dlc - 1) // 4
 
 
-def recorded_virtual_run(name: str, steps: int):
+def recorded_virtual_run(name: str, steps: int, auth=None):
     """`pyfc run NAME --bus virtual` for `steps` ticks, with one more node on its virtual bus that
-    hears every frame (the run's channel name is its uuid's: fixed here)."""
+    hears every frame (the run's channel name is its uuid's: fixed here); auth: its Auth."""
     sc = scenario.load(name)
     fixed = uuid.UUID(int=0x5EED)
     bus = can.Bus(interface="virtual", channel=f"pyfc-{fixed.hex[:8]}", protocol=can.CanProtocol.CAN_FD)
     try:
         with mock.patch.object(inprocess.uuid, "uuid4", return_value=fixed):
-            result, _ = inprocess.run_virtual(sc, steps, sc.dt, LinkConfig(), Faults())
+            result, _ = inprocess.run_virtual(sc, steps, sc.dt, LinkConfig(), Faults(), auth=auth)
         msgs = []
         while (m := bus.recv(timeout=0)) is not None:
             msgs.append(m)
@@ -87,6 +87,37 @@ def example2_run():
 
 
 # ------------------------------------------------------------------ (1) python-can's writers
+
+def test_an_authenticated_log_replays_with_its_key_from_any_starting_tick(example1_run, tmp_path, capsys):
+    """A run with every frame secured (--auth-key): with the key, the replay is the plain run's
+    (authentication changes no value); its first SYNC's MAC sets the clock, so a log that starts
+    mid-run (past a counter wrap) still gets its ticks right. Without the key the secured
+    frames are not the plain layout's; with a wrong key every frame fails its MAC."""
+    from pyfc.can.auth import Auth
+
+    key = bytes(range(100, 116))
+    (tmp_path / "key.hex").write_text(key.hex())
+    (tmp_path / "wrong.hex").write_text(bytes(16).hex())
+    sc, result, msgs = recorded_virtual_run("example1", 300, auth=Auth(key))
+    assert len(msgs) == 300 * 5 and all(m.is_fd for m in msgs)
+    plain, _ = replay_cli(capsys, write(tmp_path / "plain.log", example1_run[2]), "--scenario", "example1")
+    m, _ = replay_cli(capsys, write(tmp_path / "auth.log", msgs), "--scenario", "example1",
+                      "--auth-key", tmp_path / "key.hex")
+    assert m["rejected"] == dict.fromkeys(CAUSES, 0) and m["bus"]["ticks"] == plain["bus"]["ticks"]
+    assert [a["tail_max_abs_error"] for a in m["agents"]] == [a["tail_max_abs_error"] for a in plain["agents"]]
+    # from tick 270's states on: the first SYNC is tick 271's (counter 15: only its MAC tells 271 from
+    # 15), and tick 270's states before it are stale
+    late, _ = replay_cli(capsys, write(tmp_path / "late.log", msgs[5 * 270 + 2:]), "--scenario", "example1",
+                         "--auth-key", tmp_path / "key.hex")
+    assert late["bus"]["ticks"] == {"first": 271, "last": 299, "count": 29}
+    assert late["rejected"] == {**dict.fromkeys(CAUSES, 0), "stale": 3}
+    rc = main(["replay", str(tmp_path / "auth.log"), "--scenario", "example1", "--json"])
+    assert rc == 2 and "none of its 1500 frames" in capsys.readouterr().err
+    rc = main(["replay", str(tmp_path / "auth.log"), "--scenario", "example1", "--json",
+               "--auth-key", str(tmp_path / "wrong.hex")])
+    assert rc == 2 and "FC_E_AUTH 1500" in capsys.readouterr().err
+
+
 
 @pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".trc", ".csv", ".log.gz"])
 def test_a_logged_virtual_run_replays_to_its_own_tail_error(example1_run, tmp_path, capsys, suffix):
@@ -234,7 +265,7 @@ def test_known_values_and_every_injected_fault_are_counted_exactly(tmp_path, cap
     m, _ = replay_cli(capsys, write(tmp_path / "faults.log", msgs), "--scenario", "example1")
 
     assert m["frames"] == len(msgs) == STEPS * 5 - len(skip) + len(extra) + 1
-    assert m["rejected"] == {"FC_E_CAN_CRC": 7, "FC_E_CAN_ID": 4 + 2 + 1, "FC_E_CAN_DLC": 1, "foreign": 1,
+    assert m["rejected"] == {"FC_E_CAN_CRC": 7, "FC_E_CAN_ID": 4 + 2 + 1, "FC_E_CAN_DLC": 1, "FC_E_AUTH": 0, "foreign": 1,
                              "duplicate": 3 + 1, "stale": 0, "out_of_range": 1}
     b = m["bus"]
     assert b["ticks"] == {"first": 0, "last": STEPS - 1, "count": STEPS}  # over two counter wraps
@@ -457,9 +488,11 @@ def test_a_candump_log_of_the_sil_replays_to_the_sils_own_metrics(vcan0, tmp_pat
     sil = json.loads(out.stdout)
     assert sil["steps"] == steps and sil["bus"]["frames"]["ticks_with_missing_states"] == 0
     lines = log.read_text().splitlines()
-    assert len(lines) == 5 * steps + 1  # the master closes the run with SYNC(steps)
+    # the master closes the run with SYNC(steps), repeated every 0.5 s until every agent is done
+    closes = sil["bus"]["frames"]["master_closing_syncs"]
+    assert len(lines) == 5 * steps + closes
     m, _ = replay_cli(capsys, log, "--scenario", "example1")
-    assert m["frames"] == len(lines) and m["rejected"] == dict.fromkeys(CAUSES, 0)
+    assert m["frames"] == len(lines) and m["rejected"] == {**dict.fromkeys(CAUSES, 0), "duplicate": closes - 1}
     assert m["bus"]["ticks"] == {"first": 0, "last": steps - 1, "count": steps}
     assert m["bus"]["master"]["sync"] == steps + 1
     with np.load(tmp_path / "sil.npz") as f:

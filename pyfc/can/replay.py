@@ -43,9 +43,11 @@ import numpy as np
 
 from ..record import JUMP_THRESHOLD, TAIL_FRACTION
 from . import busload
-from .codec import Codec, FrameError, counter_tick
+from .._core import lib
+from .codec import SYNC_ID, Codec, FrameError, counter_tick
 
-CAUSES = ("FC_E_CAN_ID", "FC_E_CAN_DLC", "FC_E_CAN_CRC", "foreign", "duplicate", "stale", "out_of_range")
+CAUSES = ("FC_E_CAN_ID", "FC_E_CAN_DLC", "FC_E_CAN_CRC", "FC_E_AUTH", "foreign", "duplicate", "stale", "out_of_range")
+AUTH_SEARCH_WRAPS = 4096  # an authenticated log may start up to 4096 x 256 ticks (2.9 h at 100 Hz) into a run
 
 
 def readers() -> list[str]:
@@ -114,13 +116,25 @@ class _Stream:
         return True
 
 
+def _first_sync(codec: Codec, msg):
+    """An authenticated log's clock: the tick whose MAC a SYNC verifies with, searched over
+    counter + 256 j for j < AUTH_SEARCH_WRAPS (no forged frame can set it); None if none does."""
+    for j in range(AUTH_SEARCH_WRAPS):
+        try:  # a SYNC maps to the latest tick <= now + 128 with its counter: 256 j + counter here
+            return codec.decode(msg, 256 * j + 127)
+        except FrameError:
+            continue
+    return None
+
+
 def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate: float | None = None,
-           source: str = "the log") -> dict:
+           source: str = "the log", auth=None) -> dict:
     """The metrics of a logged run of scenario `sc` (a pyfc Scenario) from its frames alone, and
     the decoded series for a plot under "_series" (ticks, y_r, x_1 per agent; NaN where missing).
+    auth: the run's pyfc.can.auth.Auth: every frame is verified (a MAC failure is FC_E_AUTH).
     A log without frames, or without one frame of the protocol, is a ValueError naming `source`."""
     N, n = sc.n_agents, sc.order
-    codec = Codec(n, sc.can if encoding is None else encoding)
+    codec = Codec(n, sc.can if encoding is None else encoding, auth=auth)
     rejected = collections.Counter({c: 0 for c in CAUSES})
     sync, ref = _Stream(), [_Stream() for _ in range(codec.reference_parts)]
     states = {(a, p): _Stream() for a in range(1, N + 1) for p in range(codec.state_parts)}
@@ -130,7 +144,7 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
 
     def place(d) -> None:
         now = clock["now"]
-        tick = counter_tick(d.counter, now + (128 if d.kind == "sync" else 1))
+        tick = d.tick if d.tick is not None else counter_tick(d.counter, now + (128 if d.kind == "sync" else 1))
         if tick < clock["start"]:
             rejected["stale"] += 1
             return
@@ -163,7 +177,25 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
                 nominal += a + b
             fd_frames += bool(msg.is_fd)
         try:
-            d = codec.decode(msg)
+            if auth is None:
+                d = codec.decode(msg)
+            elif clock:  # the freshness from the newest tick, as a receiver's link table has it
+                d = codec.decode(msg, clock["now"])
+            elif msg.arbitration_id == SYNC_ID and not msg.is_extended_id and (d := _first_sync(codec, msg)):
+                clock.update(now=d.tick, start=d.tick)
+                place(d)
+                for m in before:  # the frames before it, decoded now that the clock is known
+                    try:
+                        place(codec.decode(m, d.tick))
+                    except FrameError as exc:
+                        rejected[exc.reason] += 1
+                before = []
+                continue
+            else:
+                if msg.arbitration_id == SYNC_ID:
+                    raise FrameError(lib.FC_E_AUTH)
+                before.append(msg)  # decoded once a SYNC sets the clock
+                continue
         except FrameError as exc:
             rejected[exc.reason] += 1
             continue
@@ -176,6 +208,9 @@ def replay(messages, sc, encoding=None, bitrate: float = 1_000_000, data_bitrate
             for f in [d, *before]:
                 place(f)
             before = []
+    if before and auth is not None:  # no SYNC verified: nothing can be placed
+        rejected["FC_E_AUTH"] += len(before)
+        before = []
     if before:  # no SYNC in the log: the first data frame's counter is the first tick
         clock.update(now=before[0].counter, start=before[0].counter)
         for f in before:
