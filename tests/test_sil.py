@@ -193,7 +193,7 @@ def test_candump_log_of_a_run_decodes_with_cantools(vcan0, tmp_path):
     rec.start()
     time.sleep(0.5)
     try:
-        result, _ = run_sil("example1", f"socketcan:{vcan0}", None, 0.2, None, LinkConfig(), Faults(), wait=20.0)
+        result, stats = run_sil("example1", f"socketcan:{vcan0}", None, 0.2, None, LinkConfig(), Faults(), wait=20.0)
     finally:
         time.sleep(0.5)
         stop.set()
@@ -204,8 +204,9 @@ def test_candump_log_of_a_run_decodes_with_cantools(vcan0, tmp_path):
     assert decoded.returncode == 0, decoded.stderr
     lines = decoded.stdout.splitlines()
     for name in ("SYNC", "REFERENCE_0", "STATE_1_0", "STATE_2_0", "STATE_3_0"):
-        # 20 ticks; the master closes the run with one more SYNC (pyfc/can/sil.py)
-        assert sum(name + "(" in line for line in lines) == 20 + (name == "SYNC"), name
+        # 20 ticks; the master closes the run with SYNC(20), repeated until every agent is done
+        closes = stats["master_closing_syncs"] if name == "SYNC" else 0
+        assert sum(name + "(" in line for line in lines) == 20 + closes, name
     # the first state of agent 1 is its initial state (0.6, 0.45), to half an lsb
     first = next(line for line in lines if "STATE_1_0(" in line)
     x1, x2 = (float(re.search(rf"{k}: ([-0-9.e]+)", first).group(1)) for k in ("x1", "x2"))
