@@ -306,16 +306,23 @@ static inline fc_status finish(fc_agent_output *out, int n, fc_real k)
     return z == FC_R(0) ? FC_OK : FC_E_NONFINITE_RESULT;
 }
 
-/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates; returns k
- * of basis_rates */
-static fc_real last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
-                          fc_real P, const basis *bs, fc_agent_output *out)
+/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates (k of
+ * basis_rates in *k). With x_late the basis is evaluated here, at x_late, after the
+ * stage's tanh is called (n = 4: measured, the tail after the last tanh has room for
+ * it; n = 2 and 3 evaluate it in an earlier shadow and pass it in bs) */
+static fc_status last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
+                            fc_real P, basis *bs, const fc_real *x_late, fc_real *k, fc_agent_output *out)
 {
     const fc_agent_config *c = &a->cfg;
     const int s = c->order - 1;
     robust r;
     robust_value(a, s, fc_stage_gain(s, abar_sum), e, P, &r);
-    const fc_real k = basis_rates(a, s, bs, e, out); /* while the tanh is in */
+    if (x_late) { /* while the tanh is in */
+        const fc_status st = basis_eval(a, s, x_late, bs);
+        if (st != FC_OK)
+            return st;
+    }
+    *k = basis_rates(a, s, bs, e, out); /* while the tanh is in */
     const coupling m = couple(c->power[s - 1], e_prev, e, 0);
     const fc_real ab = known - bs->F + r.W + m.v;
     out->phi[s - 1] = r.phi;
@@ -324,7 +331,7 @@ static fc_real last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_rea
     out->abar[s] = ab;
     out->lambda_dot[s] = r.ld;
     fc_control_law(c, e, ab, out);
-    return k;
+    return FC_OK;
 }
 
 /* ------------------------------------------------------------ stage 1 */
@@ -467,12 +474,10 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
                          fc_real ab1, alpha1 *s1, basis *bs, fc_agent_output *out)
 {
     /* alpha_1 = alphabar_1 (p_1 = 1): fc_root_derivs' values for power 1, without
-     * the call and the spills around it; then the basis, as on the general path */
+     * the call and the spills around it. The basis comes in the last stage, after
+     * its tanh (last_stage) */
     const fc_real dk1[4] = {ab1, FC_R(1), FC_R(0), FC_R(0)};
     alpha1_from_root(a, dk1, s1);
-    const fc_status st = basis_eval(a, 3, x, bs);
-    if (st != FC_OK)
-        return st;
     out->alpha[0] = s1->a;
     const fc_real ge = s1->e, gl = s1->l, gt = s1->t;
     const fc_real ld1 = s1->ld, ld1e = s1->ld_e, x3 = x[2];
@@ -480,9 +485,21 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     const fc_real e2 = x[1] - s1->a, P1 = FC_R(1) + G * ge * ge;
     robust r2;
     robust_value(a, 1, fc_stage_gain(1, abar_sum), e2, P1, &r2);
-    alpha1_hess(a, s1); /* while the tanh is in */
-    alpha1_third(a, s1);
-    const fc_real gee = s1->ee, gel = s1->el, gtt = s1->tt;
+    /* while the tanh is in: stage 1's second and third partials, which for p_1 = 1 are
+     * those of alphabar_1 (alpha1_hess and alpha1_third without the root's terms),
+     * inline: no calls, and nothing spilled around them */
+    const fc_agent_config *c = &a->cfg;
+    const fc_real gel = s1->gel, gtt = s1->ups[2], s1ttt = s1->ups[3];
+    fc_real gee, s1eee, s1eel, s1ld_ee;
+    {
+        const fc_real e = s1->x, eta2 = s1->eta2, i1 = s1->i1, i2 = i1 * i1, i5 = i2 * i2 * i1, i7 = i5 * i2;
+        const fc_real th = s1->th, sech2 = FC_R(1) - th * th, k1 = s1->k1;
+        gee = FC_R(2) * c->eps_bar[0] * k1 * k1 * th * sech2 + a->lambda[0] * FC_R(3) * eta2 * e * i5;
+        s1ld_ee = c->chi[0] * eta2 * (FC_R(2) * eta2 - e * e) * i5;
+        const fc_real H2 = FC_R(-3) * eta2 * e * i5, H3 = FC_R(-3) * eta2 * (eta2 - FC_R(4) * e * e) * i7;
+        s1eee = FC_R(2) * c->eps_bar[0] * k1 * k1 * k1 * sech2 * (sech2 - FC_R(2) * th * th) - a->lambda[0] * H3;
+        s1eel = -H2;
+    }
     const fc_real K2 = gt + ge * eps2 + gl * ld1;
     const fc_real ab2 = K2 + r2.W - e1, e3 = x3 - ab2;
     robust_d1(a, 1, &r2);
@@ -508,11 +525,11 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     const fc_real yPe = WPP * uPe - WeP * ge, yPl = WPP * uPl - WeP * gl;
     const fc_real lre = r2.L_e * ge - r2.L_P * uPe, lrl = r2.L_e * gl - r2.L_P * uPl, lrt = r2.L_e * gt;
     const fc_real G2 = FC_R(2) * G * WP;
-    const fc_real h00 = s1->eee * eps2 + s1->eel * ld1 + FC_R(2) * ld1e * gel + gl * s1->ld_ee - ge * yEe +
-                        uPe * yPe - We * gee + G2 * (gee * gee + ge * s1->eee);
-    const fc_real h01 = s1->eel * eps2 - ge * yEl + uPe * yPl - We * gel + G2 * (gee * gel + ge * s1->eel);
+    const fc_real h00 = s1eee * eps2 + s1eel * ld1 + FC_R(2) * ld1e * gel + gl * s1ld_ee - ge * yEe +
+                        uPe * yPe - We * gee + G2 * (gee * gee + ge * s1eee);
+    const fc_real h01 = s1eel * eps2 - ge * yEl + uPe * yPl - We * gel + G2 * (gee * gel + ge * s1eel);
     const fc_real h02 = -gt * yEe, h11 = -gl * yEl + uPl * yPl + G2 * gel * gel, h12 = -gt * yEl;
-    const fc_real h22 = s1->ttt - gt * yEt - We * gtt;
+    const fc_real h22 = s1ttt - gt * yEt - We * gtt;
     /* hf = Abar_2'' f2, f2 = (eps2, Lambda_1, 1, x_3, eps3, Lambda_2) */
     const fc_real hfe = h00 * eps2 + h01 * ld1 + h02 + yEe * x3 + gee * eps3 + lre * ld2;
     const fc_real hfl = h01 * eps2 + h11 * ld1 + h12 + yEl * x3 + gel * eps3 + lrl * ld2;
@@ -559,7 +576,9 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     out->abar[2] = ab3;
     out->lambda_dot[2] = r3.ld;
     out->alpha[2] = dk[0];
-    return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, bs, out));
+    fc_real k;
+    const fc_status st = last_stage(a, abar_sum, e4, e3, K4, P3, bs, x, &k, out);
+    return st != FC_OK ? st : finish(out, 4, k);
 }
 #endif
 
@@ -669,7 +688,9 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P1 = FC_R(1) + G * s1.e * s1.e;
     const fc_real K2 = s1.t + s1.e * eps2 + s1.l * s1.ld;
     if (n == 2) {
-        return finish(out, 2, last_stage(a, abar_sum, e2, e1, K2, P1, &bs, out));
+        fc_real k;
+        (void)last_stage(a, abar_sum, e2, e1, K2, P1, &bs, NULL, &k, out); /* FC_OK without x_late */
+        return finish(out, 2, k);
     }
 
     /* ---- stage 2: Abar_2 = K_2 + W(e_2, P_1) + M(e_1, e_2) in z2 = (z1, x_2, eps2, lambda_2).
@@ -686,8 +707,6 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const coupling m2 = couple(p1, e1, e2, d2);
     const fc_real ab2 = K2 + m2.v + r2.W;
     robust_d1(a, 1, &r2);
-    if (d2 >= 2)
-        robust_d2(a, &r2);
     const fc_real Ue = r2.W_e + m2.d2;
     const fc_real dA[6] = {Kv[0] + m2.d1 + Ue * ue[0] + r2.W_P * uP[0], Kv[1] + Ue * ue[1] + r2.W_P * uP[1],
                            Kv[2] + Ue * ue[2] + r2.W_P * uP[2], Ue, s1.e, -r2.L};
@@ -712,10 +731,13 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P2 = FC_R(1) + dk[1] * dk[1] * PA;
     const fc_real K3 = dk[1] * KA;
     if (n == 3) {
-        return finish(out, 3, last_stage(a, abar_sum, e3, e2, K3, P2, &bs, out));
+        fc_real k;
+        (void)last_stage(a, abar_sum, e3, e2, K3, P2, &bs, NULL, &k, out); /* FC_OK without x_late */
+        return finish(out, 3, k);
     }
 
 #if FC_MAX_ORDER >= 4
+    robust_d2(a, &r2); /* W's second partials: only n = 4 needs them */
     fc_real g2[6];
     for (int i = 0; i < 6; i++)
         g2[i] = dk[1] * dA[i];
@@ -827,16 +849,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
 
     /* ---- stage 4: varphi_3^2 and K_4 from the raw partials of alpha_3
      * (docs/controller.md); the neighbours' x_{b,1} partials in a2_sum */
-    const fc_real e4 = x[3] - dk[0];
-    if (lin4) {
-        /* the raw partials: A d/de_1, -a_b d/de_1; d/dx_k + A d/deps_k, -a_b d/deps_k (k = 2, 3) */
-        const fc_real rx2 = g3[Z_X2] + A * g3[Z_E2], rx3 = g3[Z_X3] + A * g3[Z_E3];
-        const fc_real P3 = FC_R(1) + G * g3[Z_E] * g3[Z_E] + rx2 * rx2 + rx3 * rx3 +
-                           a2_sum * (g3[Z_E2] * g3[Z_E2] + g3[Z_E3] * g3[Z_E3]);
-        const fc_real K4 = g3[Z_T] + g3[Z_L1] * s1.ld + g3[Z_L2] * r2.ld + g3[Z_L3] * r3.ld + g3[Z_E] * eps2 +
-                           g3[Z_X2] * x[2] + g3[Z_E2] * eps3 + g3[Z_X3] * x4p + g3[Z_E3] * eps4;
-        return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out));
-    }
+    const fc_real e4 = x[3] - dk[0]; /* lin4 took linear4 above */
     const int p3 = c->power[2];
     x4p = powi(x[3], p3);
     const fc_real r1 = A * g3[Z_E];
@@ -854,7 +867,9 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
         P3 += rb2 * rb2 + rb3 * rb3;
         K4 += rb2 * xb3.f + rb3 * powi(xb[3], p3);
     }
-    return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out));
+    fc_real k;
+    (void)last_stage(a, abar_sum, e4, e3, K4, P3, &bs, NULL, &k, out); /* FC_OK without x_late */
+    return finish(out, 4, k);
 #else
     return FC_E_AGENT_ORDER; /* not reached: validate() caps n at FC_MAX_ORDER */
 #endif

@@ -526,6 +526,18 @@ static void test_order4_kernels_agree(void)
                 CHECK(close_to(ac.lambda, aj.lambda, 4, tol) && close_to(ac.theta[3], aj.theta[3], 5, tol));
                 x[3] += R(0.02); /* and a state that moves */
             }
+            /* a state that overflows the last step's basis and the stages: both kernels
+             * refuse it with the same status (the closed kernel evaluates that basis last,
+             * after the stages' tanh), and the agent stays as it was */
+            const fc_agent before = ac;
+            fc_agent_output oc, oj;
+            x[0] = FC_REAL_MAX / R(2);
+            const fc_status sc = fc_agent_step(&ac, x, xnb, w, mu, fw_ring_yr, R(0.01), NULL, 0, &oc);
+            const fc_status sj = fc_agent_step(&aj, x, xnb, w, mu, fw_ring_yr, R(0.01), work,
+                                               sizeof work / sizeof work[0], &oj);
+            CHECKF(sc == sj && (sc == FC_E_NONFINITE_RESULT || sc == FC_E_FUZZY_OVERFLOW), "%s vs %s",
+                   fc_status_name((int)sc), fc_status_name((int)sj));
+            CHECK(memcmp(&before, &ac, sizeof ac) == 0);
         }
 }
 #endif
