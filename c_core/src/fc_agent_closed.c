@@ -306,33 +306,55 @@ static inline fc_status finish(fc_agent_output *out, int n, fc_real k)
     return z == FC_R(0) ? FC_OK : FC_E_NONFINITE_RESULT;
 }
 
-/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates (k of
- * basis_rates in *k). With x_late the basis is evaluated here, at x_late, after the
- * stage's tanh is called (n = 4: measured, the tail after the last tanh has room for
- * it; n = 2 and 3 evaluate it in an earlier shadow and pass it in bs) */
-static fc_status last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
-                            fc_real P, basis *bs, const fc_real *x_late, fc_real *k, fc_agent_output *out)
+/* after the last stage's robust terms r (s = n - 1 >= 1): u and the basis' rates;
+ * returns k of basis_rates */
+static inline fc_real last_stage_rest(const fc_agent *a, int s, const robust *r, const basis *bs,
+                                      fc_real known, fc_real e_prev, fc_agent_output *out)
 {
     const fc_agent_config *c = &a->cfg;
-    const int s = c->order - 1;
-    robust r;
-    robust_value(a, s, fc_stage_gain(s, abar_sum), e, P, &r);
-    if (x_late) { /* while the tanh is in */
-        const fc_status st = basis_eval(a, s, x_late, bs);
-        if (st != FC_OK)
-            return st;
-    }
-    *k = basis_rates(a, s, bs, e, out); /* while the tanh is in */
+    const fc_real e = r->e;
+    const fc_real k = basis_rates(a, s, bs, e, out); /* while the tanh is in */
     const coupling m = couple(c->power[s - 1], e_prev, e, 0);
-    const fc_real ab = known - bs->F + r.W + m.v;
-    out->phi[s - 1] = r.phi;
+    const fc_real ab = known - bs->F + r->W + m.v;
+    out->phi[s - 1] = r->phi;
     out->known[s - 1] = known;
     out->e[s] = e;
     out->abar[s] = ab;
-    out->lambda_dot[s] = r.ld;
+    out->lambda_dot[s] = r->ld;
     fc_control_law(c, e, ab, out);
+    return k;
+}
+
+/* the last stage s = n - 1 >= 1 on scalars, then u and the basis' rates; returns k
+ * of basis_rates */
+static fc_real last_stage(const fc_agent *a, fc_real abar_sum, fc_real e, fc_real e_prev, fc_real known,
+                          fc_real P, const basis *bs, fc_agent_output *out)
+{
+    const int s = a->cfg.order - 1;
+    robust r;
+    robust_value(a, s, fc_stage_gain(s, abar_sum), e, P, &r);
+    return last_stage_rest(a, s, &r, bs, known, e_prev, out);
+}
+
+#if FC_MAX_ORDER >= 4
+/* the same with the basis evaluated here, at x, after the stage's tanh is called
+ * (order4-ring's path, linear4: measured, the tail after its last tanh has room for
+ * the basis; n = 2 and 3 evaluate it in an earlier shadow, and at n = 2 this placement
+ * measured 34 % slower); k of basis_rates in *k */
+static fc_status last_stage_basis(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_real e,
+                                  fc_real e_prev, fc_real known, fc_real P, fc_real *k, fc_agent_output *out)
+{
+    const int s = a->cfg.order - 1;
+    robust r;
+    basis bs;
+    robust_value(a, s, fc_stage_gain(s, abar_sum), e, P, &r);
+    const fc_status st = basis_eval(a, s, x, &bs); /* while the tanh is in */
+    if (st != FC_OK)
+        return st;
+    *k = last_stage_rest(a, s, &r, &bs, known, e_prev, out);
     return FC_OK;
 }
+#endif
 
 /* ------------------------------------------------------------ stage 1 */
 
@@ -471,7 +493,7 @@ static void alpha1_third(const fc_agent *a, alpha1 *r)
  * more in spills than the overlap gains). */
 static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, fc_real A, fc_real G,
                          fc_real a2, fc_real e1, fc_real eps2, fc_real eps3, fc_real eps4, fc_real x4p,
-                         fc_real ab1, alpha1 *s1, basis *bs, fc_agent_output *out)
+                         fc_real ab1, alpha1 *s1, fc_agent_output *out)
 {
     /* alpha_1 = alphabar_1 (p_1 = 1): fc_root_derivs' values for power 1, without
      * the call and the spills around it. The basis comes in the last stage, after
@@ -577,7 +599,7 @@ static fc_status linear4(const fc_agent *a, const fc_real *x, fc_real abar_sum, 
     out->lambda_dot[2] = r3.ld;
     out->alpha[2] = dk[0];
     fc_real k;
-    const fc_status st = last_stage(a, abar_sum, e4, e3, K4, P3, bs, x, &k, out);
+    const fc_status st = last_stage_basis(a, x, abar_sum, e4, e3, K4, P3, &k, out);
     return st != FC_OK ? st : finish(out, 4, k);
 }
 #endif
@@ -676,7 +698,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     out->abar[0] = ab1;
 #if FC_MAX_ORDER >= 4
     if (lin4)
-        return linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, ab1, &s1, &bs, out);
+        return linear4(a, x, abar_sum, A, G, a2_sum, e1, eps2, eps3, eps4, x4p, ab1, &s1, out);
 #endif
     alpha1_grad(a, ab1, n - 1, &s1);
     const fc_status st = basis_eval(a, n - 1, x, &bs);
@@ -688,9 +710,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P1 = FC_R(1) + G * s1.e * s1.e;
     const fc_real K2 = s1.t + s1.e * eps2 + s1.l * s1.ld;
     if (n == 2) {
-        fc_real k;
-        (void)last_stage(a, abar_sum, e2, e1, K2, P1, &bs, NULL, &k, out); /* FC_OK without x_late */
-        return finish(out, 2, k);
+        return finish(out, 2, last_stage(a, abar_sum, e2, e1, K2, P1, &bs, out));
     }
 
     /* ---- stage 2: Abar_2 = K_2 + W(e_2, P_1) + M(e_1, e_2) in z2 = (z1, x_2, eps2, lambda_2).
@@ -731,9 +751,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
     const fc_real P2 = FC_R(1) + dk[1] * dk[1] * PA;
     const fc_real K3 = dk[1] * KA;
     if (n == 3) {
-        fc_real k;
-        (void)last_stage(a, abar_sum, e3, e2, K3, P2, &bs, NULL, &k, out); /* FC_OK without x_late */
-        return finish(out, 3, k);
+        return finish(out, 3, last_stage(a, abar_sum, e3, e2, K3, P2, &bs, out));
     }
 
 #if FC_MAX_ORDER >= 4
@@ -867,9 +885,7 @@ fc_status fc_kernel_closed(const fc_agent *a, const fc_real *x, const fc_real *x
         P3 += rb2 * rb2 + rb3 * rb3;
         K4 += rb2 * xb3.f + rb3 * powi(xb[3], p3);
     }
-    fc_real k;
-    (void)last_stage(a, abar_sum, e4, e3, K4, P3, &bs, NULL, &k, out); /* FC_OK without x_late */
-    return finish(out, 4, k);
+    return finish(out, 4, last_stage(a, abar_sum, e4, e3, K4, P3, &bs, out));
 #else
     return FC_E_AGENT_ORDER; /* not reached: validate() caps n at FC_MAX_ORDER */
 #endif
