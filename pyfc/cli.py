@@ -347,7 +347,7 @@ def _save(result: Result, path: str) -> None:
 
 def _run_one(sc, args, quantizer=None) -> Result:  # the direct path
     steps = scenario_mod.ticks(args.duration or sc.duration, args.dt or sc.dt)
-    bar = Progress(steps)
+    bar = Progress(steps, mode=args.progress)
     try:
         return simulate(sc, quantizer=quantizer, duration=args.duration, dt=args.dt, progress=bar,
                         record_every=args.record_every, real=args.real)
@@ -374,7 +374,7 @@ def cmd_run(args) -> int:
         if args.bus in ("virtual", "codec"):
             from .can.cloop import run_codec
             from .can.inprocess import run_virtual
-            bar = Progress(steps)
+            bar = Progress(steps, mode=args.progress)
             try:
                 extra = {}
                 if args.attack:
@@ -394,7 +394,7 @@ def cmd_run(args) -> int:
             result = _run_one(sc, args)
         if args.plot:
             from .plot import plot_run
-            plot_run(result, args.plot)
+            _wrote(plot_run(result, args.plot))
         return _report(sc, result, stats, args, dt, out)
     finally:
         out.discard()
@@ -421,6 +421,40 @@ def _report(sc, result: Result, stats: dict | None, args, dt: float, out: _OutFi
     return 0 if result.bounded else 3
 
 
+def _wrote(paths: list[str]) -> None:
+    """Where --plot wrote, on stderr (stdout stays the report's, or the JSON)."""
+    if paths:
+        print(f"pyfc: wrote {len(paths)} figure{'s' if len(paths) != 1 else ''} into "
+              f"{os.path.dirname(os.path.abspath(paths[0]))}: {', '.join(os.path.basename(p) for p in paths)}",
+              file=sys.stderr)
+
+
+def version_text() -> str:
+    """pyfc's version and what it runs on: the C cores built, python-can's version."""
+    import can
+
+    from . import __version__, _core
+    cores = ["double (pyfc._core)"]
+    try:
+        from . import _core_f32  # noqa: F401
+        cores.append("float32 (pyfc._core_f32)")
+    except ImportError:
+        pass
+    return (f"pyfc {__version__}: C core FC_MAX_ORDER {_core.lib.FC_MAX_ORDER}, fc_real {' and '.join(cores)}; "
+            f"python-can {can.__version__}")
+
+
+class _Version(argparse.Action):
+    """--version, its text made only when asked for (it imports python-can)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())  # stdout, as argparse's own version action
+        parser.exit(0)
+
+
 def cmd_compare(args) -> int:
     sc = scenario_mod.load(args.scenario)
     _check_args(sc, args, args.record_every)
@@ -433,7 +467,7 @@ def cmd_compare(args) -> int:
     code = 0 if all(r["bounded"] for r in rows.values()) else 3
     if args.plot:
         from .plot import plot_compare
-        plot_compare(results, args.plot)
+        _wrote(plot_compare(results, args.plot))
     if args.json:
         print(_dumps({"scenario": sc.name, "real": args.real, "runs": rows, "paper": sc.paper}))
         return code
@@ -463,7 +497,7 @@ def cmd_sil(args) -> int:
     args.auth = _auth(sc, args)
     out = _OutFile(args.out)
     try:
-        bar = Progress(steps)
+        bar = Progress(steps, mode=args.progress)
         try:
             result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, _link(args),
                                     _faults(args), wait=args.wait, progress=bar, real=args.real,
@@ -595,6 +629,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="pyfc", description="Adaptive fuzzy consensus control with quantized inputs.")
+    p.add_argument("--version", action=_Version, help="print pyfc's version, its C cores and python-can's, and exit")
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp):
@@ -603,6 +638,9 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--dt", type=_positive, help="control period in seconds (default: the scenario's)")
         sp.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
         sp.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR (needs pyfc[plot])")
+        sp.add_argument("--progress", choices=Progress.MODES, default="auto",
+                        help="on stderr: a bar (a terminal's), a line per tenth of the run (a log's), or none; "
+                             "auto: the bar on a terminal, else lines once a run has taken 10 s")
         sp.add_argument("--real", choices=REALS, default="float64",
                         help="the controllers' arithmetic: float64, or float32 (the C core built with "
                              "FC_REAL_FLOAT, the firmware's); the plant runs in double either way")

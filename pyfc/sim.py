@@ -31,23 +31,45 @@ from .scenario import Scenario, check_period, ticks
 ffi, lib = _backend.get("float64").ffi, _backend.get("float64").lib  # status codes: the same in every backend
 
 class Progress:
-    """A one-line stderr progress bar, shown only after a second on a terminal."""
+    """Progress on stderr. mode "bar": a one-line bar, redrawn (a terminal's); "lines": a line at
+    every tenth of the run (a CI log's); "none"; "auto": the bar on a terminal, else lines. Either
+    shows only once the run has taken a second ("bar") or ten ("lines" in auto), so short runs
+    stay silent."""
 
-    def __init__(self, total: int, enabled: bool | None = None):
-        self.total, self.start = total, time.monotonic()
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+    MODES = ("auto", "bar", "lines", "none")
+
+    def __init__(self, total: int, enabled: bool | None = None, mode: str = "auto"):
+        if mode not in self.MODES:
+            raise ValueError(f"progress must be one of {', '.join(self.MODES)}, got {mode!r}")
+        self.total, self.start = max(1, total), time.monotonic()
+        if enabled is False:
+            mode = "none"
+        elif mode == "auto":
+            mode = "bar" if (enabled or sys.stderr.isatty()) else "lines"
+            self.quiet_for = 1.0 if mode == "bar" else 10.0
+        else:
+            self.quiet_for = 1.0 if mode == "bar" else 0.0
+        self.mode = mode
         self.shown = False
+        self.tenth = 0  # lines: the last tenth reported
 
     def __call__(self, k: int) -> None:
-        if not self.enabled:
+        if self.mode == "none":
             return
         elapsed = time.monotonic() - self.start
-        if elapsed < 1.0 and not self.shown:
+        if elapsed < self.quiet_for and not self.shown:
             return
-        self.shown = True
         frac = k / self.total
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  {elapsed:5.1f}s")
+        if self.mode == "lines":
+            tenth = int(10 * frac)
+            if tenth <= self.tenth:
+                return
+            self.tenth = tenth
+            sys.stderr.write(f"pyfc: {10 * tenth:3d} % ({k} of {self.total} ticks, {elapsed:.1f} s)\n")
+        else:
+            self.shown = True
+            bar = "#" * int(30 * frac)
+            sys.stderr.write(f"\r[{bar:<30}] {100 * frac:5.1f}%  {elapsed:5.1f}s")
         sys.stderr.flush()
 
     def close(self) -> None:
