@@ -694,7 +694,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     sil = sub.add_parser("sil", help="lockstep SIL: one process per agent over SocketCAN or UDP multicast")
     common(sil)
-    sil.add_argument("--bus", required=True, help="socketcan:IF (e.g. socketcan:vcan0) or udp_multicast[:GROUP]")
+    sil.add_argument("--bus", default=None,
+                     help="socketcan:IF (e.g. socketcan:vcan0), udp_multicast[:GROUP][@PORT], or INTERFACE[:CHANNEL] "
+                          "for any interface python-can knows (pcan, kvaser, vector, slcan:socket://HOST:PORT, ...); "
+                          "without it, python-can's own configuration (can.rc, $CAN_INTERFACE/$CAN_CHANNEL)")
     sil.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
     sil.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu (theta and lam stay in the agents)")
     sil.add_argument("--wait", type=_positive, default=2.0, help="s to wait for a tick's frames (lockstep)")

@@ -149,7 +149,7 @@ class _Tallied:
             self.tally.add(msg)
 
 
-def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float | None, dt: float | None,
+def run_sil(scenario: str, bus_spec: str | None, quantizer: str | None, duration: float | None, dt: float | None,
             link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64",
             master_loss: float = 0.0, realtime: bool = False, auth=None):
     """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32.
@@ -172,6 +172,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
     if kind == "virtual":
         raise ValueError("the virtual bus lives in one process: use pyfc run --bus virtual")
     if kind == "udp_multicast" and "@" not in bus_spec:  # a port of our own, so runs do not mix
+        # (bus_spec is a string here: without --bus, parse() gives "config")
         bus_spec = f"udp_multicast:{kw['channel']}@{random.randint(20000, 60000)}"
     codec = Codec(sc.order, link.encoding(sc), real, auth)  # the master encodes in the agents' arithmetic
     # the master's acceptance filter is the agents' (SocketCAN): a foreign flood costs it nothing;
