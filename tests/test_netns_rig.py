@@ -41,9 +41,9 @@ def test_udp_multicast_is_refused_in_the_host_namespace(monkeypatch):
         raise AssertionError("a socket was opened before the guard refused")
 
     monkeypatch.setattr(socket, "socket", no_socket)
-    with pytest.raises(RuntimeError) as exc:
+    with pytest.raises(ValueError) as exc:  # the guard's RuntimeError, as pyfc reports a bus it cannot open
         open_bus("udp_multicast")
-    assert str(exc.value) == HOST_UDP_REFUSED
+    assert str(exc.value) == f"cannot open 'udp_multicast': RuntimeError: {HOST_UDP_REFUSED}"
 
 
 def test_the_namespace_holds_only_its_veth_pair_and_multicast_works_there(netns_run, tmp_path):

@@ -99,6 +99,8 @@ def open_bus(spec: str | None, fd: bool = False, protocol_only: bool = False) ->
         if interface == CONFIG:
             return can.Bus(**kwargs)
         return can.Bus(interface=interface, **kwargs)
+    except AssertionError:  # a failed check, not a driver's refusal
+        raise
     except can.CanInterfaceNotImplementedError as exc:  # a driver or a library missing
         raise ValueError(f"cannot open {where}: its driver is not available here: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - third-party drivers raise anything (kvaser without canlib: NameError)
