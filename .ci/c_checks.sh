@@ -62,6 +62,22 @@ for real in OFF ON; do
     ctest --test-dir "$BUILD_ROOT/cmake-$real" --output-on-failure
 done
 
+stage "CMake package: install, find_package(pyfc_core) from a consumer (double, float), a float/double mismatch refused"
+for real in OFF ON; do
+    cmake -S c_core -B "$BUILD_ROOT/pkg-core-$real" -DFC_REAL_FLOAT="$real" -DFC_BUILD_TESTS=OFF >/dev/null
+    cmake --build "$BUILD_ROOT/pkg-core-$real" -j2 >/dev/null
+    cmake --install "$BUILD_ROOT/pkg-core-$real" --prefix "$BUILD_ROOT/pkg-prefix-$real" >/dev/null
+    cmake -S c_core/examples/cmake_consumer -B "$BUILD_ROOT/pkg-consumer-$real" \
+        -DCMAKE_PREFIX_PATH="$BUILD_ROOT/pkg-prefix-$real" -Dpyfc_core_REQUIRE_REAL_FLOAT="$real" >/dev/null
+    cmake --build "$BUILD_ROOT/pkg-consumer-$real" >/dev/null
+    "$BUILD_ROOT/pkg-consumer-$real/consumer"
+done
+if cmake -S c_core/examples/cmake_consumer -B "$BUILD_ROOT/pkg-consumer-mismatch" \
+        -DCMAKE_PREFIX_PATH="$BUILD_ROOT/pkg-prefix-OFF" -Dpyfc_core_REQUIRE_REAL_FLOAT=ON >/dev/null 2>&1; then
+    echo "c_checks: a float consumer found the double core" >&2
+    exit 1
+fi
+
 stage "fuzzing: every c_core/fuzz target for ${FUZZ_SECONDS:-30} s from its seed corpus (libFuzzer, ASan + UBSan)"
 "${MAKE[@]}" -C fuzz smoke SECONDS="${FUZZ_SECONDS:-30}" BUILD="$BUILD_ROOT/fuzz"
 
