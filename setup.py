@@ -18,5 +18,8 @@ class BuildExtOwnObjects(build_ext):
         build_ext.build_extension(cmd, ext)
 
 
+# cffi compiles both extensions against CPython's limited API (pyfc/_core.abi3.so): one wheel,
+# tagged cp310-abi3, serves every CPython from 3.10 (requires-python) on
 setup(cffi_modules=["pyfc/_build_core.py:core", "pyfc/_build_core.py:core_f32"],
-      cmdclass={"build_ext": BuildExtOwnObjects})
+      cmdclass={"build_ext": BuildExtOwnObjects},
+      options={"bdist_wheel": {"py_limited_api": "cp310"}})
