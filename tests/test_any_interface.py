@@ -25,7 +25,8 @@ FRAME_LINES = b"tTdDbBrR"
 
 class SlcanHub:
     """A fake slcan device shared by every connection: commands get slcan's OK (CR); a frame line
-    from one open channel goes to every other open channel. Loopback only."""
+    from one connection goes to every other one that has not closed its channel ("C"). Loopback
+    only."""
 
     def __init__(self):
         self.server = socket.create_server(("127.0.0.1", 0))
@@ -44,7 +45,10 @@ class SlcanHub:
             except OSError:
                 return
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            threading.Thread(target=self._serve, args=(conn,), daemon=True).start()
+            wlock = threading.Lock()
+            with self.lock:  # on the bus from the connection on: python-can's "O" is not waited for,
+                self.open[conn] = wlock  # so a frame sent just after it must not be lost
+            threading.Thread(target=self._serve, args=(conn, wlock), daemon=True).start()
 
     def _send(self, conn, data: bytes):
         lock = self.open.get(conn)
@@ -56,9 +60,8 @@ class SlcanHub:
             except OSError:
                 pass
 
-    def _serve(self, conn):
+    def _serve(self, conn, wlock):
         buf = b""
-        wlock = threading.Lock()
         try:
             while True:
                 chunk = conn.recv(65536)
