@@ -2,6 +2,10 @@
 
 The numerics live in a portable C99 core (``c_core/``, compiled into
 ``pyfc._core``); this package wraps it and adds plants, simulation and tools.
+
+The public API is what ``pyfc.__all__`` lists (docs/api/, README "As a library"):
+load a scenario or build a :class:`Network` in code, :func:`simulate` it or step it
+tick by tick, the quantizers, the fuzzy bases and the CAN codec.
 """
 import importlib.util as _util
 import os as _os
@@ -11,8 +15,30 @@ if _util.find_spec(f"{__name__}._core") is None:  # the source checkout's pyfc/,
                       "`pip install .` and run from outside the checkout, or build it in place with "
                       "`python setup.py build_ext --inplace`")
 
+from .agent import Agent, AgentConfig, QuantizerSpec
+from .api import Network, ScenarioSource, Tick, load_scenario, simulate
+from .can.codec import Codec, Decoded, FrameError
+from .can.encoding import Encoding, Group
 from .fuzzy import FuzzyBasis
+from .graph import Graph
+from .network import Controllers
+from .plants import ExamplePlant, StrictFeedbackPlant
 from .quantizer import Quantizer, QuantizerRangeError, rho_from_delta
+from .record import Result
+from .reference_signal import Reference
+from .scenario import Scenario, ScenarioError
 
 __version__ = "0.1.0"
-__all__ = ["FuzzyBasis", "Quantizer", "QuantizerRangeError", "rho_from_delta", "__version__"]
+__all__ = [
+    # scenarios and networks
+    "load_scenario", "ScenarioSource", "Scenario", "ScenarioError", "Network", "Graph", "Reference",
+    # agents and plants
+    "AgentConfig", "QuantizerSpec", "Agent", "Controllers", "FuzzyBasis", "ExamplePlant", "StrictFeedbackPlant",
+    # running
+    "simulate", "Result", "Tick",
+    # quantizers
+    "Quantizer", "QuantizerRangeError", "rho_from_delta",
+    # the CAN codec
+    "Codec", "Encoding", "Group", "Decoded", "FrameError",
+    "__version__",
+]

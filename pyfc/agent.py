@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _backend
 from ._arrays import load_into, real_array
@@ -164,7 +165,7 @@ class Agent:
     the firmware's); inputs are rounded to it, outputs are in it.
     """
 
-    def __init__(self, config: AgentConfig, n_slots: int, real: str = "float64"):
+    def __init__(self, config: AgentConfig, n_slots: int, real: str = "float64") -> None:
         self.config = config
         self.order = n = int(config.order)
         self.n_slots = B = int(n_slots)
@@ -207,7 +208,7 @@ class Agent:
         """The smoothing of each stage's root that init derived from state_resolution (0: exact)."""
         return np.array([self._a.root_eps_q[q] for q in range(self.order - 1)])
 
-    def lambda_max(self, a_nb=None, mu: float = 0.0, dt: float = 0.01) -> np.ndarray:
+    def lambda_max(self, a_nb: ArrayLike | None = None, mu: float = 0.0, dt: float = 0.01) -> np.ndarray:
         """The projection bounds lambda_max,q of a step at control period dt with live weights a_nb
         (inf where there is none)."""
         load_into(self._anb, np.zeros(0) if a_nb is None else a_nb, "a_nb")
@@ -219,6 +220,7 @@ class Agent:
         return np.where(vals >= np.finfo(be.dtype).max, np.inf, vals)
 
     def reset(self) -> None:
+        """Back to the initial estimates (and the quantizer's initial state)."""
         self._be.lib.fc_agent_reset(self._a)
 
     @property
@@ -279,15 +281,24 @@ class Agent:
                                 for q, M in enumerate(self._rules[: n - 1])] for s in range(self.n_slots)]
         return res
 
-    def eval(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None) -> dict:
-        """Every design quantity at the current estimates; nothing advances."""
+    def eval(self, x: ArrayLike, x_nb: ArrayLike | None = None, a_nb: ArrayLike | None = None, mu: float = 0.0,
+             yr: ArrayLike | None = None) -> dict[str, Any]:
+        """Every design quantity at the current estimates; nothing advances (the arguments: :meth:`step`'s)."""
         mu = self._inputs(x, x_nb, a_nb, mu, yr)
         xc, xnc, anc, yrc = self._in_c
         st = self._be.lib.fc_agent_eval(self._a, xc, xnc, anc, mu, yrc, self._work_c, self._work.size, self._out)
         check(st, "Agent.eval")
         return self._result()
 
-    def step(self, x, x_nb=None, a_nb=None, mu: float = 0.0, yr=None, dt: float = 0.01) -> dict:
+    def step(self, x: ArrayLike, x_nb: ArrayLike | None = None, a_nb: ArrayLike | None = None, mu: float = 0.0,
+             yr: ArrayLike | None = None, dt: float = 0.01) -> dict[str, Any]:
+        """One control period: the control on the sampled states, then the estimates advanced by dt.
+
+        x: (n,) this agent's states; x_nb: (slots, n) its neighbours' (one row per slot, in the
+        order of its neighbours); a_nb: (slots,) their weights a_ij; mu: its pinning gain; yr:
+        [y_r, y_r', ..., y_r^(n)] (required when mu > 0). Returns a dict of the design's
+        quantities: "u", "qu" (q(u), what the plant gets), "e", "alpha", "lamdot", ...
+        """
         if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)) \
                 or not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite number > 0, got {dt!r}")

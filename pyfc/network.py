@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _backend
 from ._arrays import real_array
@@ -19,7 +20,7 @@ class Controllers:
     firmware's); every fc_real buffer below has its dtype (`self.dtype`).
     """
 
-    def __init__(self, configs: Sequence[AgentConfig], graph: Graph, real: str = "float64"):
+    def __init__(self, configs: Sequence[AgentConfig], graph: Graph, real: str = "float64") -> None:
         self.backend = be = _backend.get(real)
         self.real, self.dtype = real, be.dtype
         ffi, lib = be.ffi, be.lib
@@ -75,6 +76,7 @@ class Controllers:
         return self._theta_view[:, : self.order, : self.n_rules].copy()
 
     def lam(self) -> np.ndarray:
+        """(N, n) the estimates lambda_{i,q}."""
         return self._lambda_view[:, : self.order].copy()
 
     def step_c(self, x_c, yr_c, dt: float) -> int:
@@ -84,7 +86,7 @@ class Controllers:
                                                 c["mu"], yr_c, dt, c["work"], self._work.size, c["u"], c["qu"],
                                                 self._failed)
 
-    def step(self, x, yr, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, x: ArrayLike, yr: ArrayLike, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """One tick for every agent: x (N, n) sampled states, yr (n+1,) reference derivatives,
         rounded to the controllers' arithmetic."""
         xv = real_array(x, "x", (self.n_agents, self.order), self.dtype)

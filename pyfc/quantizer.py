@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _backend
 from ._arrays import real_array
@@ -44,7 +45,7 @@ class Quantizer:
 
     def __init__(self, kind: str = "hysteresis", u_min: float = 0.01, *, rho: float | None = None,
                  delta: float | None = None, n_levels: int = MAX_LEVELS, reading: str = "relay",
-                 real: str = "float64"):
+                 real: str = "float64") -> None:
         self._be = be = _backend.get(real)
         ffi, lib = be.ffi, be.lib
         if (rho is None) == (delta is None):
@@ -89,14 +90,16 @@ class Quantizer:
         return np.array(self._be.ffi.unpack(self._q.magnitude, 2 * self.n_levels + 1))
 
     def reset(self) -> None:
+        """Back to the initial state (no level held)."""
         self._be.lib.fc_quantizer_reset(self._q)
 
     def step(self, u: float) -> float:
+        """q(u) for one sample, in the quantizer's arithmetic (its state advances)."""
         out = self._be.ffi.new("fc_real *")
         check(self._be.lib.fc_quantizer_step(self._q, _real(u, "u"), out), "Quantizer.step(u)")
         return out[0]
 
-    def run(self, u) -> np.ndarray:
+    def run(self, u: ArrayLike) -> np.ndarray:
         """Quantize a sequence (continuing from the current state), in the quantizer's arithmetic."""
         be = self._be
         uv = real_array(u, "u", (None,), be.dtype)

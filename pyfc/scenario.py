@@ -381,8 +381,9 @@ def parse(data: dict, source: str) -> Scenario:
     description = top.get("description", "", kind=str)
 
     g = top.sub("graph")
+    adjacency, pinning = g.get("adjacency"), g.get("pinning")  # a missing key: its own error, not wrapped below
     try:
-        graph = Graph(g.get("adjacency"), g.get("pinning"))
+        graph = Graph(adjacency, pinning)
     except (ValueError, TypeError) as exc:
         head, _, rest = str(exc).partition(" ")
         if head in ("adjacency", "pinning"):  # the message starts with the key it is about

@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import can
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import _backend
 from .._core import ffi, lib
@@ -52,7 +54,7 @@ class Codec:
     """The frames of a network of order n under an Encoding (the C core's fc_can_codec), packed
     and decoded in the arithmetic `real` (pyfc._backend: an agent's own fc_real)."""
 
-    def __init__(self, order: int, encoding: Encoding = DEFAULT, real: str = "float64", auth=None):
+    def __init__(self, order: int, encoding: Encoding = DEFAULT, real: str = "float64", auth: Any = None) -> None:
         """auth: a pyfc.can.auth.Auth, or None. With one, every frame is secured (fc_secoc): packed
         with the tick as its freshness (the counter argument is then the tick), decoded given now."""
         self.order, self.encoding, self.auth = int(order), encoding, auth
@@ -122,14 +124,14 @@ class Codec:
         self.out_of_range += marked  # counted once every part is packed
         return out
 
-    def reference(self, values, counter: int) -> list[can.Message]:
+    def reference(self, values: ArrayLike, counter: int) -> list[can.Message]:
         """Every reference frame of y_r..y_r^(n) (n + 1 values)."""
         self._load(values, self.order + 1, "reference frame")
         pack = self.be.lib.fc_can_pack_reference
         return self._frames(lambda p: pack(self._c, p, self._v, counter & 0xFF, self._f, self._oor),
                             self.reference_parts, "reference frame", counter)
 
-    def state(self, agent: int, values, counter: int) -> list[can.Message]:
+    def state(self, agent: int, values: ArrayLike, counter: int) -> list[can.Message]:
         """Every state frame of one agent's x_1..x_n."""
         self._load(values, self.order, f"state frame of agent {agent}")
         pack = self.be.lib.fc_can_pack_state
