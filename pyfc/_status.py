@@ -13,7 +13,7 @@ def name(status: int) -> str:
 
 
 class QuantizerRangeError(ValueError):
-    """|u| beyond the quantizer's top level (its code book has no level for it)."""
+    """``|u|`` beyond the quantizer's top level (its code book has no level for it)."""
 
 
 def check(status: int, context: str) -> None:

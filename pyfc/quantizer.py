@@ -77,7 +77,7 @@ class Quantizer:
 
     @property
     def u_max(self) -> float:
-        """The largest |u| the code book covers (math.inf for kind 'none')."""
+        """The largest ``|u|`` the code book covers (math.inf for kind 'none')."""
         return math.inf if self.kind == "none" else self._q.u_max
 
     @property

@@ -73,7 +73,7 @@ class Group:
         return (float(self.lsb),) * n
 
     def max_abs(self, n: int) -> tuple[float, ...]:
-        """The largest encodable |value| of each of n values."""
+        """The largest encodable ``|value|`` of each of n values."""
         if self.encoding == "float32":
             return (FLOAT32_MAX,) * n
         top = 2 ** (BITS[self.encoding] - 1) - 1
