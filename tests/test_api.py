@@ -3,6 +3,7 @@ scenario, simulate, tick-by-tick stepping, and that the surface is typed."""
 import dataclasses
 import inspect
 import math
+import pathlib
 import tomllib
 import typing
 from importlib import resources
@@ -235,3 +236,14 @@ def test_all_names_exist_and_are_typed():
 
 def test_py_typed_is_installed():
     assert (resources.files("pyfc") / "py.typed").is_file()
+
+
+def test_readme_library_example_runs():
+    readme = (pathlib.Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = readme.split("## As a library", 1)[1].split("\n## ", 1)[0]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) <= 12
+    env: dict = {}
+    exec(compile(code, "README.md", "exec"), env)
+    assert env["result"].x.shape == (50001, 3, 2) and env["m"]["bounded"]
+    assert env["tick"].x.shape == (3, 2)
