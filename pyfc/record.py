@@ -161,6 +161,33 @@ class Result:
             self.summary = self._stream_arrays()
         return copy.deepcopy(self.summary)
 
+    def to_dataframe(self) -> "pandas.DataFrame":  # noqa: F821 (pandas: an optional dependency)
+        """The record as a pandas DataFrame (``pip install 'pyfc[pandas]'``), one row per recorded
+        tick and agent, indexed by (``t``, ``agent``), agents numbered from 1: the states ``x1`` ..
+        ``xn`` (``y`` = ``x1``), ``yr``, the estimates ``lambda1`` .. ``lambdan``, and the controls
+        ``u`` and ``qu`` applied from t on (NaN at the last tick, after which none is computed).
+
+        Raises:
+            ImportError: pandas is not installed (a one-line hint how to install it).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Result.to_dataframe() needs pandas: pip install 'pyfc[pandas]' "
+                              "(or pip install pandas)") from None
+        rows, N, n = self.x.shape
+        agents = np.arange(1, N + 1)
+        states = {f"x{k + 1}": self.x[:, :, k].ravel() for k in range(n)}
+        states["yr"] = np.repeat(self.yr, N)
+        states.update({f"lambda{k + 1}": self.lam[:, :, k].ravel() for k in range(n)})
+        index = pd.MultiIndex.from_arrays([np.repeat(self.t, N), np.tile(agents, rows)], names=["t", "agent"])
+        frame = pd.DataFrame(states, index=index)
+        cu = len(self.u)
+        controls = pd.DataFrame({"u": self.u.ravel(), "qu": self.qu.ravel()},
+                                index=pd.MultiIndex.from_arrays([np.repeat(self.t_u[:cu], N), np.tile(agents, cu)],
+                                                                names=["t", "agent"]))
+        return frame.join(controls, how="outer").sort_index()
+
     def _stream_arrays(self) -> dict:
         """The metrics of a Result built from full arrays (no Recorder ran): stream them through one.
         A step whose theta stays 0 throughout counts as one without a basis (no theta drift)."""

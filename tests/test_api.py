@@ -247,3 +247,26 @@ def test_readme_library_example_runs():
     exec(compile(code, "README.md", "exec"), env)
     assert env["result"].x.shape == (50001, 3, 2) and env["m"]["bounded"]
     assert env["tick"].x.shape == (3, 2)
+
+
+def test_to_dataframe_without_pandas_says_how_to_install(monkeypatch):
+    r = pyfc.simulate("example1", duration=0.05)
+    monkeypatch.setitem(__import__("sys").modules, "pandas", None)  # import pandas raises ImportError
+    with pytest.raises(ImportError, match=r"needs pandas: pip install 'pyfc\[pandas\]'"):
+        r.to_dataframe()
+
+
+@pytest.mark.parametrize("record_every", [1, 7])
+def test_to_dataframe_holds_the_record(record_every):
+    pd = pytest.importorskip("pandas")
+    r = pyfc.simulate("example1", duration=1.0, record_every=record_every)
+    df = r.to_dataframe()
+    assert isinstance(df, pd.DataFrame) and df.index.names == ["t", "agent"]
+    assert list(df.columns) == ["x1", "x2", "yr", "lambda1", "lambda2", "u", "qu"]
+    for i in range(3):
+        one = df.xs(i + 1, level="agent")
+        on_states = one.loc[r.t]
+        assert on_states["x1"].to_numpy().tobytes() == r.x[:, i, 0].tobytes()
+        assert on_states["lambda2"].to_numpy().tobytes() == r.lam[:, i, 1].tobytes()
+        assert one.loc[r.t_u, "qu"].to_numpy().tobytes() == r.qu[:, i].tobytes()
+    assert np.isnan(df.loc[(r.t[-1], 1), "u"])
