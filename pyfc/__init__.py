@@ -17,7 +17,6 @@ if _util.find_spec(f"{__name__}._core") is None:  # the source checkout's pyfc/,
 
 from .agent import Agent, AgentConfig, QuantizerSpec
 from .api import Network, ScenarioSource, Tick, load_scenario, simulate
-from .can.codec import Codec, Decoded, FrameError
 from .can.encoding import Encoding, Group
 from .fuzzy import FuzzyBasis
 from .graph import Graph
@@ -29,6 +28,24 @@ from .reference_signal import Reference
 from .scenario import Scenario, ScenarioError
 
 __version__ = "0.1.0"
+
+# the CAN codec imports python-can (a tenth of a second): loaded on first use, so that
+# `import pyfc` and the CLI's commands without frames do not pay for it
+_LAZY = {"Codec": "pyfc.can.codec", "Decoded": "pyfc.can.codec", "FrameError": "pyfc.can.codec"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'pyfc' has no attribute {name!r}")
+
+
+def __dir__() -> list:
+    return sorted(set(globals()) | set(_LAZY))
+
 __all__ = [
     # scenarios and networks
     "load_scenario", "ScenarioSource", "Scenario", "ScenarioError", "Network", "Graph", "Reference",

@@ -270,3 +270,12 @@ def test_to_dataframe_holds_the_record(record_every):
         assert on_states["lambda2"].to_numpy().tobytes() == r.lam[:, i, 1].tobytes()
         assert one.loc[r.t_u, "qu"].to_numpy().tobytes() == r.qu[:, i].tobytes()
     assert np.isnan(df.loc[(r.t[-1], 1), "u"])
+
+
+def test_import_pyfc_leaves_python_can_until_the_codec_is_used():
+    import subprocess
+    import sys
+    code = ("import sys, pyfc; assert 'can' not in sys.modules; "
+            "from pyfc import Codec; assert 'can' in sys.modules and Codec.__module__ == 'pyfc.can.codec'")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd="/")
+    assert proc.returncode == 0, proc.stderr
