@@ -91,3 +91,156 @@ def test_plot_run_draws_a_decimated_record(tmp_path):
     paths = plot_run(r, str(tmp_path))
     assert_pngs(paths, tmp_path, ["outputs.png", "states_x2.png", "theta.png", "lambda_1.png", "lambda_2.png",
                                   "control.png"])
+
+
+# ----------------------------------------------------------------------------- readable figures (issue 14)
+
+from pyfc.plot import compare_figures, run_figures, settled_limits, zoom_window  # noqa: E402
+
+
+def spiky(quantizer="hysteresis", steps=20_000, dt=0.01, peak=12.3, t_peak=0.4):
+    """A 200 s run: y_1 and u_1 spike to `peak` at t_peak, then settle to a small oscillation; q(u) switches."""
+    r = synthetic(quantizer=quantizer, steps=steps, N=2, n=2, dt=dt)
+    t = r.t
+    k = int(round(t_peak / dt))
+    bump = peak * np.exp(-(((t - t_peak) / 0.3) ** 2))
+    for i in range(2):
+        r.x[:, i, 0] = 2.0 + 0.05 * np.sin(0.7 * t + i) + (bump if i == 0 else 0.0)
+        r.x[k, i, 0] = 2.0 + 0.05 * np.sin(0.7 * t[k] + i) + (peak if i == 0 else 0.0)
+    tu = t[:-1]
+    u = 0.1 + 0.01 * np.sin(2 * np.pi * 1.3 * tu)[:, None] + np.zeros((1, 2))
+    u[:, 0] += bump[:-1]
+    u[k, 0] = peak
+    r.u = u
+    r.qu = u.copy() if quantizer == "none" else np.round(u / 0.008) * 0.008
+    return r
+
+
+def figures(gen):
+    return dict(gen)
+
+
+def zoom_axes(fig):
+    return [ax for ax in fig.axes if ax.get_title().startswith("zoom")]
+
+
+def full_axes(fig):
+    return [ax for ax in fig.axes if not ax.get_title().startswith("zoom")]
+
+
+def notes(ax):
+    return [tx.get_text() for tx in ax.texts if "clipped" in tx.get_text()]
+
+
+def test_y_range_comes_from_the_settled_part_and_the_clipped_peak_is_named():
+    r = spiky()
+    figs = figures(run_figures(r))
+    (ax,) = figs["outputs.png"].axes
+    lo, hi = ax.get_ylim()
+    settled = r.t >= 0.1 * r.t[-1]
+    y = r.x[:, :, 0]
+    assert hi < 12.3 / 2, "the spike must not set the scale"
+    assert lo <= y[settled].min() and hi >= y[settled].max(), "the settled range is shown whole"
+    assert (hi - lo) < 4 * (y[settled].max() - y[settled].min()), "the settled part fills the panel"
+    (note,) = notes(ax)
+    true_max = y.max()
+    assert f"initial peak {true_max:.3g}" in note and "$y_{1}$" in note and "t = 0.4 s" in note
+    assert true_max > 14.0 - 0.1  # 2 + 12.3 + the oscillation: the note names the true max, not the limit
+
+
+def test_a_panel_without_a_spike_is_not_clipped():
+    r = spiky(peak=0.0)
+    figs = figures(run_figures(r))
+    (ax,) = figs["outputs.png"].axes
+    lo, hi = ax.get_ylim()
+    assert lo <= r.x[:, :, 0].min() and hi >= r.x[:, :, 0].max() and not notes(ax)
+
+
+def test_settled_limits_clip_both_sides_and_keep_small_excursions():
+    t = np.linspace(0.0, 100.0, 10_001)
+    y = np.sin(t)
+    y[5] = 40.0
+    y[9] = -30.0
+    (lo, hi), clipped = settled_limits([(t, y, "y")], 0.0, 100.0)
+    assert -1.2 < lo < -1.0 and 1.0 < hi < 1.2
+    assert sorted((side, v) for side, v, _, _ in clipped) == [(-1, -30.0), (1, 40.0)]
+    y[5], y[9] = 1.3, -1.0  # a transient only a little beyond the settled range: shown, not clipped
+    (lo, hi), clipped = settled_limits([(t, y, "y")], 0.0, 100.0)
+    assert clipped == [] and hi >= 1.3
+
+
+def _drawn_switches(ax, label):
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == label]
+    assert line.get_drawstyle() == "steps-post"
+    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    a, b = ax.get_xlim()
+    inside = (x[1:] > a) & (x[1:] < b)
+    return int(np.count_nonzero((y[1:] != y[:-1]) & inside))
+
+
+def _title_window(ax):
+    import re
+    a, b = (float(v) for v in re.search(r"t = ([\d.]+)–([\d.]+) s", ax.get_title()).groups())
+    return a, b
+
+
+def test_control_zoom_shows_individual_switches_in_the_steady_state():
+    r = spiky()
+    fig = figures(run_figures(r))["control.png"]
+    zooms, fulls = zoom_axes(fig), full_axes(fig)
+    assert len(zooms) == 2 and len(fulls) == 2
+    T = r.t[-1]
+    for i, (ax, axz) in enumerate(zip(fulls, zooms)):
+        a, b = axz.get_xlim()
+        assert a >= 0.9 * T and b == pytest.approx(T) and b - a <= 0.05 * T, (a, b)
+        n = _drawn_switches(axz, f"$q(u_{{{i + 1}}})$")
+        assert n >= 10
+        assert f"{n} switches" in axz.get_title()
+        ta, tb = _title_window(axz)
+        assert ta == pytest.approx(a, abs=0.01) and tb == pytest.approx(b, abs=0.01)
+        # the full panel: whole horizon, y-range from the settled part, spike of agent 1 clipped and named
+        assert ax.get_xlim() == pytest.approx((0.0, T))
+        if i == 0:
+            assert ax.get_ylim()[1] < 1.0 and f"initial peak {r.u[:, 0].max():.3g}" in notes(ax)[0]
+
+
+def test_zoom_window_counts_switches_and_falls_back_without_them():
+    t = np.arange(50_000) * 0.01
+    q = np.floor(t * 4.0)  # a switch every 0.25 s
+    a, b, n = zoom_window(t, 500.0, q, 0.01)
+    assert n == 20 and b == 500.0 and 494.0 < a < 495.25
+    a, b, n = zoom_window(t, 500.0, np.zeros_like(t), 0.01)  # never switches: the last 1 %
+    assert n == 0 and a == pytest.approx(495.0)
+    a, b, n = zoom_window(t, 500.0, None, 0.01)
+    assert n == 0 and a == pytest.approx(495.0)
+    q = np.floor(t / 200.0)  # switches at 200 and 400 s only, none in the last 10 %: the last 1 %
+    a, b, n = zoom_window(t, 500.0, q, 0.01)
+    assert n == 0 and a == pytest.approx(495.0)
+    q = (t >= 300.0) * 1.0 + (t >= 460.0) + (t >= 480.0)  # rare switches: back to them, not before 90 %
+    a, b, n = zoom_window(t, 500.0, q, 0.01)
+    assert n == 2 and 450.0 <= a < 460.0
+    q = np.floor(t / 0.02)  # a switch every other sample: still about 20 of them, over 20+ periods
+    a, b, n = zoom_window(t, 500.0, q, 0.01)
+    assert 20 <= n <= 21 and b - a >= 0.2
+
+
+def test_compare_control_figures_zoom_each_quantizer():
+    from pyfc import scenario
+    from pyfc.sim import simulate
+
+    results = {q: simulate(scenario.load("example1"), duration=60.0, quantizer=q) for q in ("log", "hysteresis")}
+    figs = figures(compare_figures(results))
+    assert sorted(figs) == ["control_agent1.png", "control_agent2.png", "control_agent3.png", "outputs_compare.png"]
+    fig = figs["control_agent1.png"]
+    zooms = zoom_axes(fig)
+    assert len(zooms) == 2
+    for q, axz in zip(("log", "hysteresis"), zooms):
+        r = results[q]
+        a, b = axz.get_xlim()
+        assert a >= 0.9 * 60.0 and b == pytest.approx(r.t[-1])
+        assert _drawn_switches(axz, "$q(u_{1})$") >= 10
+        # the drawn steps are the record's: q(u_1) at each drawn step equals the record's value then
+        (line,) = [ln for ln in axz.get_lines() if ln.get_label() == "$q(u_{1})$"]
+        x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+        j = np.searchsorted(r.t_u, x[:-1], side="right") - 1
+        np.testing.assert_array_equal(y[:-1], r.qu[j, 0])
