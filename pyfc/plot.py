@@ -21,7 +21,9 @@ after the first SETTLE_FRACTION of the horizon, padded), so that an initial spik
 the rest; a clipped spike is marked by an arrow and the note "initial peak V of LINE at t = T s,
 clipped" ("initial minimum" below; V is the true extreme). Control panels (u_i and q(u_i)) have a zoom beside them: a short
 window at the end of the run, chosen from the record to hold about ZOOM_SWITCHES switches of
-q(u_i), drawn as steps, with its span and switch count in its title (``zoom_window``).
+q(u_i), drawn as steps, with its span and switch count in its title (``zoom_window``), and a
+strip under them with the jumps per second of q(u_i) over the whole run (``jump_rate``), which
+stays readable where 500 s of switching fill the signal's panel in.
 ``run_figures`` / ``compare_figures`` yield the Figure objects (for tests and notebooks).
 """
 from __future__ import annotations
@@ -41,6 +43,7 @@ ZOOM_SWITCHES = 20  # the control zoom reaches back to about this many switches 
 ZOOM_MIN_PERIODS = 20  # and is at least this many control periods long
 ZOOM_MAX_FRACTION = 0.1  # and at most the last 10 % of the horizon
 ZOOM_DEFAULT_FRACTION = 0.01  # without switches there: the last 1 %
+RATE_BINS = 100  # the jump-rate strip under each full control panel: jumps per second in 100 bins
 _QNAME = {"hysteresis": "hysteresis quantizer (proposed)", "log": "Log-quantizer", "none": "unquantized"}
 
 
@@ -292,16 +295,50 @@ def _control_axes(ax, ax_zoom, result, i: int, title: str | None = None) -> None
     ax.axvspan(a, b, color="0.6", alpha=0.35, lw=0)
 
 
+def jump_rate(t_u: np.ndarray, t_end: float, s: np.ndarray, bins: int = RATE_BINS):
+    """(rate, edges, total): the jumps of the transmitted signal s per second, in ``bins`` equal bins.
+
+    A jump is a sample k >= 1 with |s_k - s_{k-1}| > JUMP_THRESHOLD (the ``jumps`` metric), at t_u[k];
+    a decimated record (K > 1) sees only the changes between the samples it kept.
+    """
+    from .record import JUMP_THRESHOLD
+
+    t_u, s = np.asarray(t_u, dtype=float), np.asarray(s, dtype=float)
+    t0 = float(t_u[0]) if len(t_u) else 0.0
+    edges = np.linspace(t0, t_end if t_end > t0 else t0 + 1.0, bins + 1)
+    jt = t_u[1:][np.abs(np.diff(s)) > JUMP_THRESHOLD] if len(s) > 1 else t_u[:0]
+    counts, _ = np.histogram(jt, bins=edges)
+    return counts / np.diff(edges), edges, int(len(jt))
+
+
+def _rate_axes(ax, result, i: int) -> None:
+    """Beside the full control panel, below it: how often the transmitted signal jumps (jumps/s)."""
+    s = result.u[:, i] if result.quantizer == "none" else result.qu[:, i]
+    rate, edges, total = jump_rate(result.t_u, float(result.t[-1]), s)
+    ax.stairs(rate, edges, fill=True, color="0.45", alpha=0.7, lw=0)
+    ax.set_xlim(edges[0], edges[-1])
+    ax.set_ylim(0.0, max(float(rate.max()) * 1.15, 1e-9) if len(rate) else 1.0)
+    ax.set_ylabel("jumps/s", fontsize="small")
+    ax.tick_params(axis="y", labelsize="x-small")
+    what = f"$u_{{{i + 1}}}$" if result.quantizer == "none" else f"$q(u_{{{i + 1}}})$"
+    ax.text(0.99, 0.9, f"{total} jumps of {what}, bins of {_num(edges[1] - edges[0])} s", transform=ax.transAxes,
+            ha="right", va="top", fontsize="x-small", color="0.25",
+            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8))
+    ax.grid(True, alpha=0.3)
+
+
 def _control_figure(rows: int, height: float):
-    """rows x 2 axes: the full horizon (wide, sharing x) and the zoom (narrow, its own x)."""
+    """Per row: the full horizon (wide, sharing x) over its jump rate, and the zoom (narrow, its own x)."""
     fig = Figure(figsize=(10.0, height), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(rows, 2, width_ratios=(2.3, 1.0))
-    full, zoom = [], []
+    gs = fig.add_gridspec(2 * rows, 2, width_ratios=(2.3, 1.0), height_ratios=(3.2, 1.0) * rows)
+    full, rate, zoom = [], [], []
     for r in range(rows):
-        full.append(fig.add_subplot(gs[r, 0], sharex=full[0] if full else None))
-        zoom.append(fig.add_subplot(gs[r, 1]))
-    return fig, full, zoom
+        full.append(fig.add_subplot(gs[2 * r, 0], sharex=full[0] if full else None))
+        rate.append(fig.add_subplot(gs[2 * r + 1, 0], sharex=full[0]))
+        zoom.append(fig.add_subplot(gs[2 * r: 2 * r + 2, 1]))
+        full[-1].tick_params(labelbottom=False)
+    return fig, full, rate, zoom
 
 
 # ----------------------------------------------------------------------------- public API
@@ -356,11 +393,13 @@ def run_figures(result):
             f"Estimates $\\hat\\lambda_{{i,{q + 1}}}$ ({tag})", f"$\\hat\\lambda_{{i,{q + 1}}}$")
 
     # control u_i and q(u_i), one row per agent: the whole run, and a zoom on its end
-    fig, axes, zooms = _control_figure(N, 2.6 * N + 0.8)
-    for i, (ax, axz) in enumerate(zip(axes, zooms)):
+    fig, axes, rates, zooms = _control_figure(N, 3.2 * N + 0.8)
+    for i, (ax, axr, axz) in enumerate(zip(axes, rates, zooms)):
         _control_axes(ax, axz, result, i, title=f"agent {i + 1}")
-        _finish(ax, t, "control", xlabel=(i == N - 1), ncol=2)
+        _finish(ax, t, "control", xlabel=False, ncol=2)
+        _rate_axes(axr, result, i)
         if i == N - 1:
+            axr.set_xlabel("time (s)")
             axz.set_xlabel("time (s)")
     label = "$u_i$" if result.quantizer == "none" else "$u_i$ and $q(u_i)$"
     fig.suptitle(f"Control inputs {label} ({tag})", fontsize="medium")
@@ -390,13 +429,18 @@ def compare_figures(results: dict):
     panels = [q for q in ("log", "hysteresis") if q in results]
     if panels:
         for i in range(N):
-            fig, axes, zooms = _control_figure(len(panels), 3.2 * len(panels) + 0.8)
-            for j, (q, ax, axz) in enumerate(zip(panels, axes, zooms)):
+            fig, axes, rates, zooms = _control_figure(len(panels), 4.0 * len(panels) + 0.8)
+            for j, (q, ax, axr, axz) in enumerate(zip(panels, axes, rates, zooms)):
                 r = results[q]
                 _control_axes(ax, axz, r, i, title=_QNAME[q] + (" (stopped early)" if r.failure else ""))
-                _finish(ax, r.t, "control", xlabel=(j == len(panels) - 1), ncol=2)
+                _finish(ax, r.t, "control", xlabel=False, ncol=2)
+                _rate_axes(axr, r, i)
                 if j == len(panels) - 1:
+                    axr.set_xlabel("time (s)")
                     axz.set_xlabel("time (s)")
+            top = max(axr.get_ylim()[1] for axr in rates)  # one rate scale: the quantizers side by side
+            for axr in rates:
+                axr.set_ylim(0.0, top)
             fig.suptitle(f"Control input $u_{{{i + 1}}}$ and $q(u_{{{i + 1}}})$ ({first.scenario})",
                          fontsize="medium")
             yield f"control_agent{i + 1}.png", fig

@@ -125,7 +125,7 @@ def zoom_axes(fig):
 
 
 def full_axes(fig):
-    return [ax for ax in fig.axes if not ax.get_title().startswith("zoom")]
+    return [ax for ax in fig.axes if not ax.get_title().startswith("zoom") and ax.get_ylabel() != "jumps/s"]
 
 
 def notes(ax):
@@ -244,3 +244,23 @@ def test_compare_control_figures_zoom_each_quantizer():
         x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
         j = np.searchsorted(r.t_u, x[:-1], side="right") - 1
         np.testing.assert_array_equal(y[:-1], r.qu[j, 0])
+
+
+def test_jump_rate_strip_counts_every_jump_of_the_transmitted_signal():
+    from matplotlib.patches import StepPatch
+
+    from pyfc.plot import jump_rate
+
+    r = spiky()
+    s = r.qu[:, 0]
+    total = int(np.count_nonzero(np.abs(np.diff(s)) > 1e-6))
+    rate, edges, n = jump_rate(r.t_u, r.t[-1], s)
+    assert n == total > 100 and len(rate) == 100
+    assert np.sum(rate * np.diff(edges)) == pytest.approx(total)
+    fig = figures(run_figures(r))["control.png"]
+    strips = [ax for ax in fig.axes if ax.get_ylabel() == "jumps/s"]
+    assert len(strips) == 2
+    (patch,) = [p for p in strips[0].patches if isinstance(p, StepPatch)]
+    values, e, _ = patch.get_data()
+    assert np.sum(values * np.diff(e)) == pytest.approx(total)
+    assert any(f"{total} jumps" in tx.get_text() for tx in strips[0].texts)
