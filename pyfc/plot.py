@@ -19,11 +19,11 @@ still shows every spike. A run recorded with ``record_every`` K > 1 holds only e
 Readable at a glance: every time-series panel takes its y-range from the settled part (the samples
 after the first SETTLE_FRACTION of the horizon, padded), so that an initial spike does not flatten
 the rest; a clipped spike is marked by an arrow and the note "initial peak V of LINE at t = T s,
-clipped" ("initial minimum" below; V is the true extreme). Control panels (u_i and q(u_i)) have a zoom beside them: a short
-window at the end of the run, chosen from the record to hold about ZOOM_SWITCHES switches of
-q(u_i), drawn as steps, with its span and switch count in its title (``zoom_window``), and a
-strip under them with the jumps per second of q(u_i) over the whole run (``jump_rate``), which
-stays readable where 500 s of switching fill the signal's panel in.
+clipped" ("initial minimum" below; V is the true extreme). Control panels (u_i and q(u_i)) have
+a zoom beside them: a short window at the end of the run, chosen from the record to hold about
+ZOOM_SWITCHES switches of q(u_i), drawn as steps, with its span and switch count in its title
+(``zoom_window``); and a strip under them with the jumps per second of q(u_i) over the whole run
+(``jump_rate``), which stays readable where 500 s of switching fill the signal's panel in.
 ``run_figures`` / ``compare_figures`` yield the Figure objects (for tests and notebooks).
 """
 from __future__ import annotations
@@ -227,8 +227,9 @@ def zoom_window(t_u: np.ndarray, t_end: float, q: np.ndarray | None, period: flo
     shortest = min(ZOOM_MIN_PERIODS * period, t_end - earliest)
     sw_t = np.empty(0)
     if q is not None and len(q) > 1:
-        q = np.asarray(q)
-        sw_t = t_u[np.flatnonzero(q[1:] != q[:-1]) + 1]  # the times q takes a new value
+        q = np.asarray(q, dtype=float)
+        ok = np.isfinite(q[1:]) & np.isfinite(q[:-1])  # a run stopped early may end in inf / nan
+        sw_t = t_u[np.flatnonzero(ok & (q[1:] != q[:-1])) + 1]  # the times q takes a new value
     late = sw_t[sw_t >= earliest]
     if len(late):
         first = max(len(late) - ZOOM_SWITCHES, 0)

@@ -219,6 +219,10 @@ def test_zoom_window_counts_switches_and_falls_back_without_them():
     q = (t >= 300.0) * 1.0 + (t >= 460.0) + (t >= 480.0)  # rare switches: back to them, not before 90 %
     a, b, n = zoom_window(t, 500.0, q, 0.01)
     assert n == 2 and 450.0 <= a < 460.0
+    q = np.floor(t * 4.0)
+    q[-1000:] = np.nan  # a run that blew up at 490 s: its non-finite tail holds no switches,
+    a, b, n = zoom_window(t, 500.0, q, 0.01)  # the window reaches back to the 20 before it
+    assert n == 20 and 484.75 < a < 485.0
     q = np.floor(t / 0.02)  # a switch every other sample: still about 20 of them, over 20+ periods
     a, b, n = zoom_window(t, 500.0, q, 0.01)
     assert 20 <= n <= 21 and b - a >= 0.2
