@@ -61,6 +61,11 @@ $(B)/secoc_fw.elf: secoc_fw.c $(SRCS) $(HDRS) link.ld
 	$(ARM_CC) $(SECOC_CFLAGS) -nostartfiles -T link.ld -Wl,--gc-sections --specs=nano.specs \
 	    -o $@ secoc_fw.c $(SRCS) -lm
 
+# the slcan port's protocol code on the host (tests/test_pil.py drives it with python-can's slcan)
+$(B)/slcan_host: slcan_host.c fw_slcan.c fw_slcan.h $(HDRS)
+	@mkdir -p $(@D)
+	gcc -std=c99 -O2 $(WARN) -I$(CORE)/include -I. -o $@ slcan_host.c fw_slcan.c
+
 $(B)/insncount.so: insncount.c
 	@mkdir -p $(@D)
 	gcc -O2 -shared -fPIC -fvisibility=hidden -Wall -Wextra -o $@ $<
