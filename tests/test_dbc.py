@@ -260,6 +260,57 @@ def test_cantools_decodes_extremes_like_c(enc_name, order):
             assert cdc.decode(f).invalid == (0 if abs(scale) <= 1 else 2 ** len(cdc.decode(f).values) - 1)
 
 
+# ------------------------------------------------------------------ processor-in-the-loop frames
+
+@settings(max_examples=100, deadline=None)
+@given(data=st.data(), order=st.integers(1, 4), counter=st.integers(0, 255), agent=st.integers(1, codec.MAX_AGENT))
+def test_cantools_decodes_the_pil_sensor_and_actuator_frames_like_c(data, order, counter, agent):
+    key = (order, "pil")
+    if key not in _DBS:
+        _DBS[key] = parse(dbc.dbc_text(codec.MAX_AGENT, order, pil=True))
+    db, cdc = _DBS[key], Codec(order)
+    fl = st.floats(-3e38, 3e38)
+    x = [data.draw(fl) for _ in range(order)]
+    qu, u = data.draw(fl), data.draw(fl)
+    for msg, name, names, want in ((cdc.sensor(agent, x, counter), f"SENSOR_{agent}",
+                                    [f"x{j + 1}" for j in range(order)], x),
+                                   (cdc.actuator(agent, qu, u, counter), f"ACTUATOR_{agent}", ["qu", "u"], [qu, u])):
+        m = db.get_message_by_frame_id(msg.arbitration_id)
+        assert m.name == name and m.is_fd and msg.is_fd and m.length == msg.dlc
+        got = db.decode_message(msg.arbitration_id, msg.data)
+        ref = cdc.decode_pil(msg)
+        assert got["Counter"] == counter == ref.counter and ref.agent == agent
+        assert got["CRC"] == crc_independent(msg.arbitration_id, msg.data, True)
+        for k, nm in enumerate(names):
+            assert got[nm] == ref.values[k] == float(np.float32(want[k]))
+
+
+def test_pil_frames_are_opt_in_and_outside_the_network_ids():
+    plain = dbc.database(3, 2)
+    assert not any(m.name.startswith(("SENSOR", "ACTUATOR")) for m in plain.messages)
+    db = dbc.database(3, 2, pil=True)
+    pil = [m for m in db.messages if m.name.startswith(("SENSOR", "ACTUATOR"))]
+    assert sorted(m.frame_id for m in pil) == [0x201, 0x202, 0x203, 0x281, 0x282, 0x283]
+    network = {m.frame_id for m in plain.messages}
+    assert not network & {m.frame_id for m in pil}
+    # the network's codec refuses them, the PIL decoder refuses network frames
+    cdc = Codec(2)
+    with pytest.raises(codec.FrameError, match="FC_E_CAN_ID"):
+        cdc.decode(cdc.sensor(1, [0.1, 0.2], 0))
+    with pytest.raises(codec.FrameError, match="FC_E_CAN_ID"):
+        cdc.decode_pil(cdc.state(1, [0.1, 0.2], 0)[0])
+    bad = cdc.actuator(2, 0.5, 0.4, 1)
+    bad.data[3] ^= 1
+    with pytest.raises(codec.FrameError, match="FC_E_CAN_CRC"):
+        cdc.decode_pil(bad)
+    with pytest.raises(ValueError, match="FC_E_NONFINITE_INPUT"):
+        cdc.sensor(1, [float("nan"), 0.0], 0)
+    with pytest.raises(ValueError, match="FC_E_CAN_AGENT"):
+        cdc.actuator(0, 0.0, 0.0, 0)
+    with pytest.raises(ValueError, match="2 values"):
+        cdc.sensor(1, [0.1], 0)
+
+
 # ------------------------------------------------------------------ (d) candump log -> cantools decode
 
 @pytest.mark.parametrize("fname, name", [("pyfc_example1.dbc", "example1"), ("pyfc_example2.dbc", "example2")])

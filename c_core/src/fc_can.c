@@ -336,6 +336,87 @@ fc_status fc_can_unpack(const fc_can_codec *c, const fc_can_frame *f, fc_can_mes
     return FC_OK;
 }
 
+/* ---- processor-in-the-loop frames: a float32 group of n (sensor) or 2 (actuator) values ---- */
+static fc_status pil_group(int n, fc_can_group *g)
+{
+    fc_can_layout l;
+    l.encoding = FC_CAN_FLOAT32;
+    l.n_values = n;
+    for (int k = 0; k < FC_CAN_MAX_VALUES; k++)
+        l.lsb[k] = FC_R(0);
+    return group_init(g, &l);
+}
+
+fc_status fc_can_pack_sensor(int agent, int n, const fc_real *x, uint8_t counter, fc_can_frame *out)
+{
+    if (!x || !out)
+        return FC_E_NULL;
+    if (agent < 1 || agent > FC_CAN_MAX_AGENT)
+        return FC_E_CAN_AGENT;
+    if (n < 1 || n > FC_MAX_ORDER)
+        return FC_E_CAN_VALUES;
+    fc_can_group g;
+    const fc_status st = pil_group(n, &g);
+    if (st != FC_OK)
+        return st;
+    return pack_group(&g, (uint32_t)(FC_CAN_ID_SENSOR + agent), 0, x, counter, out, NULL);
+}
+
+fc_status fc_can_pack_actuator(int agent, fc_real qu, fc_real u, uint8_t counter, fc_can_frame *out)
+{
+    if (!out)
+        return FC_E_NULL;
+    if (agent < 1 || agent > FC_CAN_MAX_AGENT)
+        return FC_E_CAN_AGENT;
+    fc_can_group g;
+    const fc_status st = pil_group(2, &g);
+    if (st != FC_OK)
+        return st;
+    const fc_real v[2] = {qu, u};
+    return pack_group(&g, (uint32_t)(FC_CAN_ID_ACTUATOR + agent), 0, v, counter, out, NULL);
+}
+
+fc_status fc_can_unpack_pil(int n, const fc_can_frame *f, fc_can_message *msg)
+{
+    if (!f || !msg)
+        return FC_E_NULL;
+    if (n < 1 || n > FC_MAX_ORDER)
+        return FC_E_CAN_VALUES;
+    fc_can_message m;
+    m.part = m.first = 0;
+    m.invalid = 0;
+    for (int k = 0; k < FC_CAN_MAX_VALUES; k++)
+        m.value[k] = FC_R(0);
+    if (f->id > FC_CAN_ID_SENSOR && f->id <= FC_CAN_ID_SENSOR + FC_CAN_MAX_AGENT) {
+        m.kind = FC_CAN_KIND_SENSOR;
+        m.agent = (int)(f->id - FC_CAN_ID_SENSOR);
+        m.count = n;
+    } else if (f->id > FC_CAN_ID_ACTUATOR && f->id <= FC_CAN_ID_ACTUATOR + FC_CAN_MAX_AGENT) {
+        m.kind = FC_CAN_KIND_ACTUATOR;
+        m.agent = (int)(f->id - FC_CAN_ID_ACTUATOR);
+        m.count = 2;
+    } else {
+        return FC_E_CAN_ID;
+    }
+    fc_can_group g;
+    const fc_status st = pil_group(m.count, &g);
+    if (st != FC_OK)
+        return st;
+    if (f->dlc != g.dlc || !f->fd)
+        return FC_E_CAN_DLC;
+    if (fc_can_crc16(f->id, f->data, g.dlc - CRC16_BYTES) != get_le(f->data + g.dlc - CRC16_BYTES, CRC16_BYTES))
+        return FC_E_CAN_CRC;
+    for (int k = 0; k < m.count; k++) {
+        int valid;
+        m.value[k] = float32_value(get_le(f->data + 4 * k, 4), &valid);
+        if (!valid)
+            m.invalid = (uint8_t)(m.invalid | (1u << k));
+    }
+    m.counter = f->data[counter_offset(&g)];
+    *msg = m;
+    return FC_OK;
+}
+
 fc_status fc_can_counter_tick(uint8_t counter, long now, long *tick)
 {
     if (!tick)

@@ -490,6 +490,86 @@ static void test_lsb_bound(void)
     CHECK(fc_can_unpack(&c, &f, &m) == FC_OK && isfinite(m.value[0]) && !m.invalid);
 }
 
+#if FC_CAN_MAX_DATA >= 20
+/* processor-in-the-loop frames: sensor 0x200 + a (n float32), actuator 0x280 + a (q(u), u) */
+static void test_pil_sensor_and_actuator_frames(void)
+{
+    fc_can_frame f;
+    fc_can_message m;
+    const int want[5] = {0, 8, 12, 16, 20};
+    for (int n = 1; n <= FC_MAX_ORDER && n <= 4; n++) {
+        const fc_real x[4] = {R(0.6), R(-0.45), R(1e-30), R(3.25)};
+        CHECKF(fc_can_pack_sensor(7, n, x, 200, &f) == FC_OK && f.id == 0x207 && f.fd == 1 && f.dlc == want[n],
+               "n %d dlc %d", n, f.dlc);
+        CHECK(f.data[4 * n] == 200);
+        const uint16_t crc = fc_can_crc16(f.id, f.data, f.dlc - 2);
+        CHECK(f.data[f.dlc - 2] == (crc & 0xFFu) && f.data[f.dlc - 1] == (crc >> 8));
+        CHECK(fc_can_unpack_pil(n, &f, &m) == FC_OK && m.kind == FC_CAN_KIND_SENSOR && m.agent == 7 &&
+              m.count == n && m.counter == 200 && m.invalid == 0);
+        for (int k = 0; k < n; k++)
+            CHECK(m.value[k] == (fc_real)(float)x[k]);
+        CHECK(fc_can_unpack_pil(n == 1 ? 2 : n - 1, &f, &m) == FC_E_CAN_DLC || n == 1); /* another order */
+    }
+    CHECK(fc_can_pack_actuator(113, R(-0.25), R(-0.2371), 9, &f) == FC_OK && f.id == 0x2F1 && f.dlc == 12 && f.fd);
+    CHECK(fc_can_unpack_pil(2, &f, &m) == FC_OK && m.kind == FC_CAN_KIND_ACTUATOR && m.agent == 113 &&
+          m.count == 2 && m.value[0] == R(-0.25) && m.value[1] == (fc_real)(float)R(-0.2371) && m.counter == 9);
+    /* the network codec does not know them, and the PIL decoder no network frame */
+    fc_can_codec c;
+    CHECK(codec(&c, FC_CAN_INT16, 2, LSB12, FC_CAN_INT16, 3, LSB12));
+    CHECK(fc_can_unpack(&c, &f, &m) == FC_E_CAN_ID);
+    fc_can_frame st;
+    const fc_real x2[2] = {R(1), R(2)};
+    CHECK(fc_can_pack_state(&c, 1, 0, x2, 0, &st, NULL) == FC_OK && fc_can_unpack_pil(2, &st, &m) == FC_E_CAN_ID);
+    fc_can_frame g = f;
+    g.id = 0x280; /* agent 0 */
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_ID);
+    g.id = 0x281 + 113;
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_ID);
+    g = f;
+    g.fd = 0;
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_DLC);
+    g = f;
+    g.dlc = 16;
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_DLC);
+    for (int bit = 0; bit < 8 * 12; bit++) { /* every single bit error of the whole frame */
+        g = f;
+        g.data[bit / 8] = (uint8_t)(g.data[bit / 8] ^ (1u << (bit % 8)));
+        CHECKF(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_CRC, "bit %d", bit);
+    }
+    g = f;
+    g.id = 0x282; /* delivered under another agent's ID */
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_E_CAN_CRC);
+    /* a NaN on the wire reads as not available */
+    g = f;
+    g.data[4] = g.data[5] = g.data[6] = g.data[7] = 0xFF;
+    const uint16_t crc = fc_can_crc16(g.id, g.data, 10);
+    g.data[10] = (uint8_t)(crc & 0xFFu);
+    g.data[11] = (uint8_t)(crc >> 8);
+    CHECK(fc_can_unpack_pil(2, &g, &m) == FC_OK && m.invalid == 2 && m.value[1] == R(0));
+    /* refusals: *out untouched */
+    fc_can_frame keep = f;
+    const fc_real bad[2] = {R(1), R(0) / R(0)};
+    CHECK(fc_can_pack_sensor(1, 2, bad, 0, &f) == FC_E_NONFINITE_INPUT && memcmp(&f, &keep, sizeof f) == 0);
+    CHECK(fc_can_pack_actuator(1, R(1) / R(0), R(0), 0, &f) == FC_E_NONFINITE_INPUT);
+    CHECK(fc_can_pack_sensor(0, 2, x2, 0, &f) == FC_E_CAN_AGENT && fc_can_pack_sensor(114, 2, x2, 0, &f) == FC_E_CAN_AGENT);
+    CHECK(fc_can_pack_actuator(0, R(0), R(0), 0, &f) == FC_E_CAN_AGENT);
+    CHECK(fc_can_pack_sensor(1, 0, x2, 0, &f) == FC_E_CAN_VALUES);
+    CHECK(fc_can_pack_sensor(1, FC_MAX_ORDER + 1, x2, 0, &f) == FC_E_CAN_VALUES);
+    CHECK(fc_can_unpack_pil(0, &keep, &m) == FC_E_CAN_VALUES);
+    CHECK(fc_can_pack_sensor(1, 2, NULL, 0, &f) == FC_E_NULL && fc_can_pack_actuator(1, R(0), R(0), 0, NULL) == FC_E_NULL);
+    CHECK(fc_can_unpack_pil(2, NULL, &m) == FC_E_NULL && fc_can_unpack_pil(2, &keep, NULL) == FC_E_NULL);
+    CHECK(memcmp(&f, &keep, sizeof f) == 0);
+}
+#else
+static void test_pil_sensor_and_actuator_frames(void)
+{
+    fc_can_frame f;
+    const fc_real x[2] = {R(1), R(2)};
+    CHECK(fc_can_pack_actuator(1, R(0), R(0), 0, &f) == FC_E_CAN_FD); /* 12 bytes: no buffer for it */
+    CHECK(fc_can_pack_sensor(1, 2, x, 0, &f) == FC_E_CAN_FD);
+}
+#endif
+
 int main(void)
 {
     RUN(test_int16_layout_and_round_trip);
@@ -505,5 +585,6 @@ int main(void)
     RUN(test_unpack_zeroes_what_a_frame_does_not_carry);
     RUN(test_counter_tick);
     RUN(test_lsb_bound);
+    RUN(test_pil_sensor_and_actuator_frames);
     return tu_summary();
 }

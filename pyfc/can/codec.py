@@ -15,9 +15,12 @@ SYNC_ID = lib.FC_CAN_ID_SYNC
 REFERENCE_ID = lib.FC_CAN_ID_REFERENCE
 STATE_ID = lib.FC_CAN_ID_STATE
 PART_STRIDE = lib.FC_CAN_STATE_PART_STRIDE
+SENSOR_ID = lib.FC_CAN_ID_SENSOR  # processor-in-the-loop (docs/pil.md): + agent
+ACTUATOR_ID = lib.FC_CAN_ID_ACTUATOR
 MAX_AGENT = lib.FC_CAN_MAX_AGENT
 MAX_DATA = lib.FC_CAN_MAX_DATA
-KIND = {lib.FC_CAN_KIND_SYNC: "sync", lib.FC_CAN_KIND_REFERENCE: "reference", lib.FC_CAN_KIND_STATE: "state"}
+KIND = {lib.FC_CAN_KIND_SYNC: "sync", lib.FC_CAN_KIND_REFERENCE: "reference", lib.FC_CAN_KIND_STATE: "state",
+        lib.FC_CAN_KIND_SENSOR: "sensor", lib.FC_CAN_KIND_ACTUATOR: "actuator"}
 DEFAULT_LSB = 2.0**-12  # int16: +-8; a power of two, so decoded values are exact in double
 
 
@@ -31,7 +34,7 @@ class FrameError(ValueError):
 
 @dataclasses.dataclass
 class Decoded:
-    kind: str  # "sync" | "reference" | "state"
+    kind: str  # "sync" | "reference" | "state"; decode_pil: "sensor" | "actuator"
     agent: int
     part: int
     counter: int
@@ -135,6 +138,40 @@ class Codec:
         pack = self.be.lib.fc_can_pack_state
         return self._frames(lambda p: pack(self._c, agent, p, self._v, counter & 0xFF, self._f, self._oor),
                             self.state_parts, f"state frame of agent {agent}", counter)
+
+    # -- processor-in-the-loop frames (fc_can.h): float32 on CAN FD whatever the network's encoding
+    def sensor(self, agent: int, x, counter: int) -> can.Message:
+        """The sensor frame of `agent`: its own x_1..x_n (host -> the agent's controller)."""
+        self._load(x, self.order, f"sensor frame of agent {agent}")
+        check(self.be.lib.fc_can_pack_sensor(int(agent), self.order, self._v, counter & 0xFF, self._f),
+              f"sensor frame of agent {agent}")
+        return self._plain()
+
+    def actuator(self, agent: int, qu: float, u: float, counter: int) -> can.Message:
+        """The actuator frame of `agent`: q(u) and u of its step (the controller -> host)."""
+        check(self.be.lib.fc_can_pack_actuator(int(agent), float(qu), float(u), counter & 0xFF, self._f),
+              f"actuator frame of agent {agent}")
+        return self._plain()
+
+    def _plain(self) -> can.Message:  # never secured: the PIL link is point to point
+        f = self._f
+        return can.Message(arbitration_id=f.id, is_extended_id=False, is_fd=True, bitrate_switch=True, dlc=f.dlc,
+                           data=bytes(self.be.ffi.buffer(f.data, f.dlc)))
+
+    def decode_pil(self, msg: can.Message) -> Decoded:
+        """Checks and decodes a sensor (values x) or actuator frame (values (q(u), u)); FrameError otherwise."""
+        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
+            raise FrameError(lib.FC_E_CAN_ID)
+        if msg.dlc > MAX_DATA or len(msg.data) < msg.dlc:
+            raise FrameError(lib.FC_E_CAN_DLC)
+        f = self._f
+        f.id, f.dlc, f.fd = msg.arbitration_id, msg.dlc, 1 if msg.is_fd else 0
+        self.be.ffi.memmove(f.data, bytes(msg.data[: msg.dlc]).ljust(MAX_DATA, b"\0"), MAX_DATA)
+        st = self.be.lib.fc_can_unpack_pil(self.order, f, self._m)
+        if st != lib.FC_OK:
+            raise FrameError(st)
+        m = self._m
+        return Decoded(KIND[m.kind], m.agent, 0, m.counter, tuple(m.value[k] for k in range(m.count)), 0, m.invalid)
 
     def decode(self, msg: can.Message, now: int | None = None) -> Decoded:
         """Checks and decodes; raises FrameError (ID, DLC, CRC; with auth also AUTH) otherwise.

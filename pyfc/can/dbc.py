@@ -6,6 +6,8 @@ never from hand-copied numbers:
   SYNC             SYNC_ID, 1 byte: Counter
   REFERENCE_<p>    REFERENCE_ID + p: yr_d<j> (y_r^(j)), Counter, CRC
   STATE_<a>_<p>    STATE_ID + PART_STRIDE p + a: x<j> of agent a, Counter, CRC
+  SENSOR_<a>       SENSOR_ID + a (with pil=True): x<j> of agent a as float32, Counter, CRC (CAN FD)
+  ACTUATOR_<a>     ACTUATOR_ID + a (with pil=True): qu, u of agent a as float32, Counter, CRC (CAN FD)
 
 Value signals: int16 or int24 little-endian, signed, scale = the value's lsb, with
 the reserved code (-2^15 or -2^23) named "OutOfRange" (a value table); or IEEE-754
@@ -94,8 +96,33 @@ def _value_messages(cg, group: Group, frame_id, name: str, names: list[str], des
     return out
 
 
-def database(n_agents: int, order: int, encoding: Encoding = DEFAULT) -> Database:
-    """The frames a network of n_agents agents of order `order` sends under `encoding`."""
+HOST = "PLANT_HOST"
+
+
+def _pil_messages(n_agents: int, order: int) -> list[Message]:
+    """The processor-in-the-loop frames (docs/pil.md): float32 groups on CAN FD, laid out by the C core."""
+    ffi = codec.Codec.default_ffi()
+    f32 = Group("float32")
+    out = []
+    for agent in range(1, n_agents + 1):
+        for kind, names, sender, what in (("SENSOR", [f"x{j + 1}" for j in range(order)], HOST,
+                                           f"plant state of agent {agent}, host -> agent (PIL)"),
+                                          ("ACTUATOR", ["qu", "u"], agent_node(agent),
+                                           f"q(u) and u of agent {agent}'s step, agent -> host (PIL)")):
+            lay = ffi.new("fc_can_layout *", {"encoding": ENCODINGS["float32"], "n_values": len(names)})
+            cdc = ffi.new("fc_can_codec *")
+            codec.check(codec.lib.fc_can_codec_init(cdc, lay, lay), "PIL frame layout")
+            base = codec.SENSOR_ID if kind == "SENSOR" else codec.ACTUATOR_ID
+            msgs = _value_messages(cdc.state, f32, lambda p, a=agent, b=base: b + a, f"{kind}_{agent}", names,
+                                   lambda nm, w=what: f"{nm}: {w}", what, sender)
+            msgs[0].name = f"{kind}_{agent}"
+            out += msgs
+    return out
+
+
+def database(n_agents: int, order: int, encoding: Encoding = DEFAULT, pil: bool = False) -> Database:
+    """The frames a network of n_agents agents of order `order` sends under `encoding`; with pil,
+    also every agent's sensor and actuator frames (processor-in-the-loop, docs/pil.md)."""
     n_agents, order = int(n_agents), int(order)
     if not 1 <= n_agents <= codec.MAX_AGENT:
         raise ValueError(f"n_agents must be in 1..{codec.MAX_AGENT} (got {n_agents})")
@@ -115,24 +142,27 @@ def database(n_agents: int, order: int, encoding: Encoding = DEFAULT) -> Databas
         messages += msgs
     nodes = [Node(MASTER, comment="sends SYNC and the reference")]
     nodes += [Node(agent_node(a), comment=f"agent {a}") for a in range(1, n_agents + 1)]
+    if pil:
+        messages += _pil_messages(n_agents, order)
+        nodes.append(Node(HOST, comment="runs the plant of an agent under test (processor-in-the-loop)"))
     specifics = None
-    if cdc.fd:
+    if cdc.fd or pil:
         bus_type = DbcAttributeDefinition("BusType", default_value="CAN", kind=None, type_name="STRING")
         specifics = DbcSpecifics(attributes=collections.OrderedDict(BusType=DbcAttribute("CAN FD", bus_type)),
                                  attribute_definitions=collections.OrderedDict(BusType=bus_type))
     return Database(messages=messages, nodes=nodes, version="", dbc_specifics=specifics)
 
 
-def dbc_text(n_agents: int, order: int, encoding: Encoding = DEFAULT) -> str:
-    return database(n_agents, order, encoding).as_dbc_string()
+def dbc_text(n_agents: int, order: int, encoding: Encoding = DEFAULT, pil: bool = False) -> str:
+    return database(n_agents, order, encoding, pil).as_dbc_string()
 
 
-def for_scenario(scenario, encoding: Encoding | None = None) -> Database:
+def for_scenario(scenario, encoding: Encoding | None = None, pil: bool = False) -> Database:
     """The database of a pyfc.scenario.Scenario (or a shipped scenario's name), with its [can] encoding."""
     if isinstance(scenario, str):
         from .. import scenario as _scenario
         scenario = _scenario.load(scenario)
-    return database(scenario.n_agents, scenario.order, scenario.can if encoding is None else encoding)
+    return database(scenario.n_agents, scenario.order, scenario.can if encoding is None else encoding, pil)
 
 
 def main(argv=None) -> int:
@@ -143,11 +173,12 @@ def main(argv=None) -> int:
     ap.add_argument("--state-lsb", type=float, help="override the scenario's (every state)")
     ap.add_argument("--reference-encoding", choices=sorted(ENCODINGS), help="override the scenario's")
     ap.add_argument("--reference-lsb", type=float, help="override the scenario's (every derivative)")
+    ap.add_argument("--pil", action="store_true", help="add the sensor and actuator frames (docs/pil.md)")
     a = ap.parse_args(argv)
     from .. import scenario as _scenario
     sc = _scenario.load(a.scenario)
     enc = sc.can.override(a.state_encoding, a.state_lsb, a.reference_encoding, a.reference_lsb)
-    text = for_scenario(sc, enc).as_dbc_string()
+    text = for_scenario(sc, enc, a.pil).as_dbc_string()
     if a.output:
         pathlib.Path(a.output).write_text(text, newline="")
     else:

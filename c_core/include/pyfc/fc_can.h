@@ -7,6 +7,19 @@
  *   reference   0x0F0 + part                   y_r^(k) for the values of the part
  *   state       0x100 + 0x80 part + agent      x_(k+1) of agent 1..113
  *
+ * Processor-in-the-loop adds two frames between one agent's controller and the
+ * host that simulates its plant (docs/pil.md); they are not network traffic:
+ *
+ *   sensor      0x200 + agent                  the agent's own x_1..x_n (host -> agent)
+ *   actuator    0x280 + agent                  q(u) and u of the agent's step (agent -> host)
+ *
+ * Both always CAN FD with float32 values (sensor: n values, actuator: q(u)
+ * then u), counter, padding, CRC-16, as the float32 encoding lays a group out:
+ * the controller must get float32(x), the measurement a float build gets, not
+ * x rounded to a network lsb. With CRC-16 no two 11-bit IDs share a check, so
+ * the CRC-8 caveat below does not reach them; their IDs sit above every
+ * network ID (0x080, 0x0F0-0x0F1, 0x101-0x1F1).
+ *
  * A group of values (an agent's n states, or the n + 1 reference derivatives)
  * travels in one of three encodings (fc_can_layout), chosen per group:
  *
@@ -43,6 +56,8 @@
 #define FC_CAN_ID_STATE 0x100
 #define FC_CAN_STATE_PART_STRIDE 0x80
 #define FC_CAN_MAX_AGENT 113
+#define FC_CAN_ID_SENSOR 0x200
+#define FC_CAN_ID_ACTUATOR 0x280
 #define FC_CAN_MAX_PARTS 2
 /* values in one group: n <= 4 states, n + 1 <= 5 reference derivatives (int16: 2 frames of 3) */
 #define FC_CAN_MAX_VALUES 6
@@ -59,7 +74,9 @@
 typedef enum {
     FC_CAN_KIND_SYNC = 1,
     FC_CAN_KIND_REFERENCE = 2,
-    FC_CAN_KIND_STATE = 3
+    FC_CAN_KIND_STATE = 3,
+    FC_CAN_KIND_SENSOR = 4,  /* processor-in-the-loop: fc_can_unpack_pil only */
+    FC_CAN_KIND_ACTUATOR = 5
 } fc_can_kind;
 
 typedef enum {
@@ -128,6 +145,19 @@ fc_status fc_can_pack_reference(const fc_can_codec *c, int part, const fc_real *
                                 fc_can_frame *out, unsigned *out_of_range);
 fc_status fc_can_pack_state(const fc_can_codec *c, int agent, int part, const fc_real *x, uint8_t counter,
                             fc_can_frame *out, unsigned *out_of_range);
+
+/* Processor-in-the-loop frames (above). Sensor: x[0..n) of agent 1..113, n in
+ * 1..FC_MAX_ORDER; actuator: q(u) and u. A non-finite value gives
+ * FC_E_NONFINITE_INPUT, a build without FD buffers of the length FC_E_CAN_FD;
+ * *out is untouched on error. */
+fc_status fc_can_pack_sensor(int agent, int n, const fc_real *x, uint8_t counter, fc_can_frame *out);
+fc_status fc_can_pack_actuator(int agent, fc_real qu, fc_real u, uint8_t counter, fc_can_frame *out);
+/* Decodes and checks a sensor frame of n values or an actuator frame:
+ * kind, agent, counter and value[] (actuator: value[0] = q(u), value[1] = u);
+ * a NaN or infinity reads as "not available" (0, its bit in invalid). Another
+ * ID -> FC_E_CAN_ID, wrong length or format -> FC_E_CAN_DLC, failed CRC ->
+ * FC_E_CAN_CRC, n outside 1..FC_MAX_ORDER -> FC_E_CAN_VALUES; *msg untouched on error. */
+fc_status fc_can_unpack_pil(int n, const fc_can_frame *f, fc_can_message *msg);
 
 /* Decodes and checks a frame: unknown ID -> FC_E_CAN_ID, wrong length or
  * format (classic/FD) -> FC_E_CAN_DLC, failed CRC -> FC_E_CAN_CRC; *msg is
