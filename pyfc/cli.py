@@ -400,9 +400,11 @@ def cmd_run(args) -> int:
         out.discard()
 
 
-def _report(sc, result: Result, stats: dict | None, args, dt: float, out: _OutFile, extra: str | None = None) -> int:
-    """Print a run's metrics and the bus model (a table, or --json), save --out; the exit code."""
-    m = {"real": args.real, **result.metrics()}
+def _report(sc, result: Result, stats: dict | None, args, dt: float, out: _OutFile, extra: str | None = None,
+            top: dict | None = None) -> int:
+    """Print a run's metrics and the bus model (a table, or --json), save --out; the exit code.
+    top: more keys of the JSON object (pyfc pil's "firmware")."""
+    m = {"real": args.real, **result.metrics(), **(top or {})}
     m["bus"] = _bus_report(sc, dt, args, stats)
     if stats is not None and "realtime" in stats:
         m["realtime"] = stats["realtime"]
@@ -473,6 +475,47 @@ def cmd_sil(args) -> int:
         return _report(sc, result, stats, args, args.dt or sc.dt, out, _sil_lines(stats))
     finally:
         out.discard()
+
+
+def cmd_pil(args) -> int:
+    from .can import pil
+    from .can.sil import run_sil
+
+    sc = scenario_mod.load(args.scenario)
+    if args.real != "float32":
+        raise ValueError("--real: the firmware computes in float32; pyfc pil runs every agent in float32")
+    steps = _check_args(sc, args)
+    if not 1 <= args.agent <= sc.n_agents:
+        raise ValueError(f"--agent must be in 1..{sc.n_agents}, the scenario's agents (got {args.agent})")
+    if any((args.loss, args.delay, args.duplicate, args.corrupt, args.silent, args.restart, args.event_threshold)):
+        raise ValueError("pyfc pil runs the network fault-free (faults and event-triggered sending: pyfc sil)")
+    link = _link(args)
+    fw = pil.prepare(args.scenario, args.agent, link, args.dt, args.quantizer, args.firmware_dir, args.build_dir)
+    out = _OutFile(args.out)
+    try:
+        bar = Progress(steps)
+        try:
+            result, stats = run_sil(args.scenario, args.bus, args.quantizer, args.duration, args.dt, link,
+                                    _faults(args), wait=args.wait, progress=bar, real="float32", pil=fw)
+        finally:
+            bar.close()
+        firmware = stats.pop("firmware")
+        if firmware.get("steps") != steps and not result.failure:
+            result.failure = f"the firmware stepped {firmware.get('steps')} of {steps} ticks"
+        line = (f"firmware (agent {firmware['agent']}, Cortex-M4F in qemu mps2-an386): instructions per step "
+                + (_ips(firmware["instructions_per_step"]))
+                + f", stack {firmware['stack_bytes']} bytes, UART {firmware['uart_bytes_per_tick']:.1f} bytes/tick"
+                if firmware.get("uart_bytes_per_tick") is not None else "firmware: no report")
+        return _report(sc, result, stats, args, args.dt or sc.dt, out, _sil_lines(stats) + "\n" + line,
+                       top={"firmware": firmware})
+    finally:
+        out.discard()
+
+
+def _ips(d) -> str:
+    if not d:
+        return "-"
+    return f"min {d['min']} median {d['median']:g} max {d['max']}"
 
 
 def _sil_lines(stats: dict) -> str:
@@ -667,6 +710,23 @@ def build_parser() -> argparse.ArgumentParser:
                           "--seed); an agent that misses a SYNC rejoins at the next one")
     bus_options(sil)
     sil.set_defaults(func=cmd_sil)
+
+    pl = sub.add_parser("pil", help="processor-in-the-loop: one agent on the Cortex-M4F firmware in QEMU, "
+                                    "the others SIL agents (docs/pil.md)")
+    common(pl)
+    pl.set_defaults(real="float32")
+    pl.add_argument("--agent", type=int, required=True, metavar="I", help="the agent on the firmware (1-based)")
+    pl.add_argument("--bus", default="udp_multicast",
+                    help="the SIL bus: udp_multicast[:GROUP] (default; inside a network namespace in tests) "
+                         "or socketcan:IF")
+    pl.add_argument("--quantizer", choices=QUANTIZERS, help="override the scenario's quantizer")
+    pl.add_argument("--out", metavar="FILE.npz", help="write t, x, u, qu, as pyfc run --out")
+    pl.add_argument("--wait", type=_positive, default=2.0, help="s the master waits for a tick's frames")
+    pl.add_argument("--firmware-dir", metavar="DIR", help="c_core/examples/firmware (default: found from the "
+                                                           "source tree or the cwd)")
+    pl.add_argument("--build-dir", metavar="DIR", help="where to build the firmware (default: a temporary folder)")
+    bus_options(pl)
+    pl.set_defaults(func=cmd_pil)
     rp = sub.add_parser("replay", help="a recorded bus log (candump -L .log, .asc, .blf, .trc, ...) decoded: "
                                        "tracking, rejected frames, loss per link, measured bus load")
     rp.add_argument("log", metavar="LOG", help="the log file; its suffix picks python-can's reader")

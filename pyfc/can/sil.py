@@ -151,12 +151,14 @@ class _Tallied:
 
 def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float | None, dt: float | None,
             link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64",
-            master_loss: float = 0.0, realtime: bool = False, auth=None):
+            master_loss: float = 0.0, realtime: bool = False, auth=None, pil: dict | None = None):
     """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32.
     master_loss: the probability that each SYNC or reference frame is dropped (seeded by faults.seed).
     realtime: release tick k at t0 + k dt on the wall clock (pyfc/can/pacing.py) instead of as soon
     as the last tick's states are in; each agent waits at most half a period for its neighbours.
-    auth: a pyfc.can.auth.Auth; its key reaches the agent processes through their environment only."""
+    auth: a pyfc.can.auth.Auth; its key reaches the agent processes through their environment only.
+    pil: processor-in-the-loop (pyfc/can/pil.py: prepare()): agent pil["index"] runs on the firmware
+    in QEMU, bridged by a pyfc.can.pil process; its figures come back in stats["firmware"]."""
     if not 0.0 <= master_loss <= 1.0:
         raise ValueError(f"master_loss must be a probability in [0, 1], got {master_loss}")
     if os.path.exists(scenario):  # a file: the agents run elsewhere
@@ -192,7 +194,13 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
             # run from the work folder: `python -m` puts the cwd first on sys.path, and a
             # source checkout there would shadow the installed (compiled) package
             env = None if auth is None else {**os.environ, **auth.env()}
-            procs.append(subprocess.Popen([sys.executable, "-m", "pyfc.can.sil", "agent", path],
+            module = "pyfc.can.sil"
+            if pil is not None and i == pil["index"]:
+                cfg["firmware"] = pil
+                with open(path, "w") as f:
+                    json.dump(cfg, f)
+                module = "pyfc.can.pil"
+            procs.append(subprocess.Popen([sys.executable, "-m", module, "agent", path],
                                           stdout=subprocess.PIPE, text=True, cwd=work, env=env))
         for p in procs:
             line = p.stdout.readline().strip()
@@ -292,6 +300,8 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
                  "ticks_with_missing_states": seen["missing_ticks"],
                  "measured": measured,
                  "agents": agents}
+        if pil is not None:
+            stats["firmware"] = agents[pil["index"]].pop("firmware")
         if schedule:  # the agents' own figures beside the master's
             stats["realtime"] = {**schedule.report(),
                                  "agents": [{"agent": a["agent"], **a.pop("realtime", {})} for a in agents]}

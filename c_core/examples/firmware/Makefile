@@ -61,6 +61,22 @@ $(B)/secoc_fw.elf: secoc_fw.c $(SRCS) $(HDRS) link.ld
 	$(ARM_CC) $(SECOC_CFLAGS) -nostartfiles -T link.ld -Wl,--gc-sections --specs=nano.specs \
 	    -o $@ secoc_fw.c $(SRCS) -lm
 
+# ---- processor-in-the-loop (docs/pil.md): `pyfc pil` writes $(B)/fw_pil_config.h from a
+# scenario and builds $(B)/fw_pil.elf. The core's default capacities and FC_CAN_MAX_DATA, as
+# pyfc._core_f32 is built, so that the generated fc_agent_config is the host's field for field.
+PIL_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT $(WARN) $(FW_DEFS) -ffunction-sections -fdata-sections \
+              -fstack-usage -g -I$(CORE)/include -I$(CORE)/src -I. -I$(B)
+PIL_APP  := pil_main fw_port_slcan fw_slcan fw_uart
+PIL_OBJS := $(patsubst $(CORE)/src/%.c,$(B)/pil/%.o,$(SRCS)) $(PIL_APP:%=$(B)/pil/%.o)
+$(B)/pil/%.o: $(CORE)/src/%.c $(HDRS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(PIL_CFLAGS) -c $< -o $@
+$(B)/pil/%.o: %.c $(B)/fw_pil_config.h fw_port.h fw_slcan.h fw_uart.h $(HDRS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(PIL_CFLAGS) -c $< -o $@
+$(B)/fw_pil.elf: $(PIL_OBJS) link.ld
+	$(ARM_CC) $(FW_LDFLAGS:$(B)/fw.map=$(B)/fw_pil.map) $(PIL_OBJS) -lm -o $@
+
 # the slcan port's protocol code on the host (tests/test_pil.py drives it with python-can's slcan)
 $(B)/slcan_host: slcan_host.c fw_slcan.c fw_slcan.h $(HDRS)
 	@mkdir -p $(@D)

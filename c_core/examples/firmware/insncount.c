@@ -43,7 +43,7 @@ EXPORT int qemu_plugin_version = 1;
 /* single vCPU (Cortex-M): plain counters are exact */
 static uint64_t insns, start_addr, end_addr, win_open_at;
 static bool have_window, in_window;
-#define MAXWIN 4096
+#define MAXWIN (1u << 17) /* a 500 s PIL run: 50,000 steps */
 static uint64_t win[MAXWIN];
 static unsigned nwin, nlost;
 
