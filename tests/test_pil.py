@@ -128,3 +128,101 @@ def test_bad_slcan_lines_get_the_bell_and_frames_wait_for_open(slcan_host):
     err = dev.finish()
     assert out == b"\a" + b"\r" + b"\a" * 9 + b"z\r" + b"t1230\r" + b"\r#closed\n"
     assert err.strip() == "errors 10"
+
+
+# ------------------------------------------------------------------ pyfc pil: the closed loop in QEMU
+
+def _tolerance():
+    """run.sh's tolerance of today's firmware test (newlib against glibc libm)."""
+    import re
+    text = (FW / "run.sh").read_text()
+    return (float(re.search(r"ABS_TOL=\$\{ABS_TOL:-([0-9.e+-]+)\}", text).group(1)),
+            float(re.search(r"REL_TOL=\$\{REL_TOL:-([0-9.e+-]+)\}", text).group(1)))
+
+
+PIL_DURATION = 10.0
+NEEDS_QEMU = pytest.mark.skipif(not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")),
+                                reason="needs arm-none-eabi-gcc and qemu-system-arm")
+
+
+@pytest.fixture(scope="module")
+def float32_run(tmp_path_factory):
+    """The same network in process, every agent on the float32 core: pyfc run --bus virtual --real float32."""
+    import sys
+    d = tmp_path_factory.mktemp("ref")
+    p = subprocess.run([sys.executable, "-m", "pyfc.cli", "run", "example1", "--bus", "virtual", "--real", "float32",
+                        "--duration", str(PIL_DURATION), "--json", "--out", d / "ref.npz"],
+                       capture_output=True, text=True, cwd=d, timeout=300)
+    assert p.returncode == 0, p.stderr
+    return d / "ref.npz"
+
+
+@NEEDS_QEMU
+def test_pil_of_example1_for_10_s_matches_the_float32_in_process_run(netns_run, float32_run, tmp_path):
+    """Agent 1 on the firmware (QEMU, slcan over its UART), agents 2 and 3 SIL processes, lockstep over
+    udp_multicast inside a private network namespace; every agent's trajectory against the in-process
+    float32 run, within run.sh's tolerance."""
+    import json
+    import sys
+
+    import numpy as np
+
+    out = netns_run([sys.executable, "-m", "pyfc.cli", "pil", "example1", "--agent", "1", "--duration",
+                     str(PIL_DURATION), "--json", "--out", tmp_path / "pil.npz", "--build-dir", tmp_path / "fw",
+                     "--wait", "20"], cwd=tmp_path, env={**os.environ, "PYFC_FIRMWARE_DIR": str(FW)}, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    m = json.loads(out.stdout)
+    steps = int(round(PIL_DURATION / 0.01))
+    assert "failure" not in m and m["steps"] == steps
+    fw = m["firmware"]
+    assert fw["agent"] == 1 and fw["steps"] == steps and fw["qemu_exit"] == 0 and fw["error"] is None
+    ips = fw["instructions_per_step"]
+    assert ips["n"] == steps and 1000 < ips["min"] <= ips["median"] <= ips["max"] < 20000
+    assert 1000 < fw["stack_bytes"] < 128 * 1024
+    assert 50 < fw["uart_bytes_per_tick"] < 400
+    fits = fw["fits_period_at_hz"]
+    assert fits["hz"] == 168e6 and fits["fits"] is True
+    assert fits["worst_share"] == pytest.approx(ips["max"] / (168e6 * 0.01))
+    assert fw["stepped_on_later_sync"] == 0 and fw["frames_refused"] == 0 and fw["port_errors"] == 0
+    assert m["bus"]["frames"]["ticks_with_missing_states"] == 0
+    abs_tol, rel_tol = _tolerance()
+    with np.load(tmp_path / "pil.npz") as p, np.load(float32_run) as r:
+        assert set(p.files) == set(r.files)  # the arrays of pyfc run --out
+        for key in ("t", "yr", "t_u"):
+            assert np.array_equal(p[key], r[key]), key
+        for key in ("x", "u", "qu"):
+            a, b = p[key], r[key]
+            assert a.shape == b.shape, key
+            bad = np.abs(a - b) > abs_tol + rel_tol * np.abs(b)
+            assert not bad.any(), f"{key}: {bad.sum()} values beyond the tolerance, max |d| {np.abs(a - b).max():.3g}"
+        # not trivially equal: the firmware's libm (newlib) is not the host's
+        assert not np.array_equal(p["u"][:, 0], r["u"][:, 0])
+
+
+def test_pil_refuses_bad_arguments_before_anything_runs(tmp_path):
+    import sys
+    for args, msg in ((["--agent", "4"], "--agent must be in 1..3"), (["--agent", "0"], "--agent must be in 1..3"),
+                      (["--agent", "1", "--real", "float64"], "float32"),
+                      (["--agent", "1", "--loss", "0.1"], "fault-free")):
+        p = subprocess.run([sys.executable, "-m", "pyfc.cli", "pil", "example1", *args], capture_output=True,
+                           text=True, cwd=tmp_path, timeout=60)
+        assert p.returncode == 2 and msg in p.stderr, (args, p.stderr)
+    p = subprocess.run([sys.executable, "-m", "pyfc.cli", "pil", "example1"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=60)
+    assert p.returncode == 2 and "--agent" in p.stderr
+
+
+def test_pil_config_header_carries_the_float32_configuration_exactly():
+    from pyfc import scenario
+    from pyfc.can.node import LinkConfig
+    from pyfc.can import pil
+
+    sc = scenario.load("example1").deployed("float32")
+    h = pil.config_header(sc, 1, LinkConfig(), 0.01)
+    assert "#define PIL_AGENT 2" in h and "#define PIL_SLOTS 2" in h and "#define PIL_ORDER 2" in h
+    assert "#define PIL_DT ((fc_real)0x1.47ae140000000p-7f)" in h  # float32(0.01), exact
+    assert ".agent = {1, 3," in h  # agent 2's neighbours in slot order
+    with pytest.raises(ValueError, match="not a float32"):
+        pil._c_float(0.1)
+    with pytest.raises(ValueError, match="NaN"):
+        pil._c_float(float("nan"))

@@ -82,7 +82,7 @@ def _c_float(v: float) -> str:
         return "HUGE_VALF" if v > 0 else "(-HUGE_VALF)"
     if math.isnan(v):
         raise ValueError("the PIL configuration holds a NaN")
-    if np.float32(v) != v:
+    if float(np.float32(v)) != v:  # (numpy would compare in float32)
         raise ValueError(f"{v!r} is not a float32 value")
     return f"{v.hex()}f"
 
@@ -283,7 +283,13 @@ def agent_main(path: str) -> int:
     now = {"k": 0}  # the tick the host waits on
     failure = None
 
-    def pump():  # the SIL bus -> the firmware, as a CAN controller's acceptance filter would pass it
+    def pump():
+        try:
+            forward()
+        except Exception as exc:  # the main loop reports it
+            heard["error"] = f"bridge (bus -> firmware): {exc!r}"
+
+    def forward():  # the SIL bus -> the firmware, as a CAN controller's acceptance filter would pass it
         while not stop.is_set():
             m = bus.recv(timeout=0.05)
             if m is None or m.arbitration_id in own_ids:
@@ -318,6 +324,8 @@ def agent_main(path: str) -> int:
                 while not synced or max(synced) < k:
                     if not fw.alive():
                         raise RuntimeError("QEMU exited")
+                    if "error" in heard:
+                        raise RuntimeError(heard["error"])
                     cond.wait(0.5)
                     if time.monotonic() - heard["last"] > MASTER_SILENCE_S:
                         raise TimeoutError(f"nothing from the master for {MASTER_SILENCE_S:g} s")
@@ -328,6 +336,8 @@ def agent_main(path: str) -> int:
                 if m is None:
                     if not fw.alive():
                         raise RuntimeError("the firmware stopped (QEMU exited)")
+                    if "error" in heard:
+                        raise RuntimeError(heard["error"])
                     if time.monotonic() > deadline:
                         raise TimeoutError(f"no ACTUATOR frame from the firmware for tick {k}")
                     continue
@@ -345,6 +355,7 @@ def agent_main(path: str) -> int:
             node.X[k + 1] = node.x
     except Exception as exc:
         failure = f"agent {node.id} (firmware) at tick {k}: {exc}"
+        print(f"pyfc pil: {failure}", file=sys.stderr, flush=True)
     finally:
         stop.set()
         t.join(2)
