@@ -503,8 +503,8 @@ def cmd_pil(args) -> int:
         if firmware.get("steps") != steps and not result.failure:
             result.failure = f"the firmware stepped {firmware.get('steps')} of {steps} ticks"
         line = (f"firmware (agent {firmware['agent']}, Cortex-M4F in qemu mps2-an386): instructions per step "
-                + (_ips(firmware["instructions_per_step"]))
-                + f", stack {firmware['stack_bytes']} bytes, UART {firmware['uart_bytes_per_tick']:.1f} bytes/tick"
+                + _ips(firmware.get("instructions_per_step"))
+                + f", stack {firmware.get('stack_bytes')} bytes, UART {firmware['uart_bytes_per_tick']:.1f} bytes/tick"
                 if firmware.get("uart_bytes_per_tick") is not None else "firmware: no report")
         return _report(sc, result, stats, args, args.dt or sc.dt, out, _sil_lines(stats) + "\n" + line,
                        top={"firmware": firmware})

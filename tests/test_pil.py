@@ -210,6 +210,11 @@ def test_pil_refuses_bad_arguments_before_anything_runs(tmp_path):
     p = subprocess.run([sys.executable, "-m", "pyfc.cli", "pil", "example1"], capture_output=True, text=True,
                        cwd=tmp_path, timeout=60)
     assert p.returncode == 2 and "--agent" in p.stderr
+    # no firmware sources: one line, exit 2 (or the missing tools named first)
+    p = subprocess.run([sys.executable, "-m", "pyfc.cli", "pil", "example1", "--agent", "1", "--firmware-dir",
+                        str(tmp_path)], capture_output=True, text=True, cwd=tmp_path, timeout=60,
+                       env={**os.environ, "PYFC_FIRMWARE_DIR": str(tmp_path)})
+    assert p.returncode == 2 and ("pil_main.c" in p.stderr or "pyfc pil needs" in p.stderr), p.stderr
 
 
 def test_pil_config_header_carries_the_float32_configuration_exactly():

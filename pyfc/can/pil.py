@@ -46,13 +46,16 @@ CLOCK_HZ = 168e6  # the budget's clock: an STM32F4-class Cortex-M4F
 
 
 def firmware_dir(given: str | None = None) -> pathlib.Path:
-    """c_core/examples/firmware: given, $PYFC_FIRMWARE_DIR, beside the package (a checkout) or under the cwd."""
-    cands = [given, os.environ.get("PYFC_FIRMWARE_DIR"),
-             pathlib.Path(__file__).resolve().parents[2] / "c_core" / "examples" / "firmware",
-             pathlib.Path.cwd() / "c_core" / "examples" / "firmware"]
+    """c_core/examples/firmware: given (or $PYFC_FIRMWARE_DIR), else beside the package (a checkout) or under
+    the cwd. A directory given that lacks the sources is an error, never a fall-through."""
+    given = given or os.environ.get("PYFC_FIRMWARE_DIR")
+    cands = [given] if given else [pathlib.Path(__file__).resolve().parents[2] / "c_core" / "examples" / "firmware",
+                                   pathlib.Path.cwd() / "c_core" / "examples" / "firmware"]
     for c in cands:
-        if c and (pathlib.Path(c) / "pil_main.c").is_file():
+        if (pathlib.Path(c) / "pil_main.c").is_file():
             return pathlib.Path(c).resolve()
+    if given:
+        raise ValueError(f"--firmware-dir {given}: no pil_main.c there (give c_core/examples/firmware)")
     raise ValueError("the PIL firmware's sources (c_core/examples/firmware/pil_main.c) are not here: run from the "
                      "source tree or give --firmware-dir DIR (or PYFC_FIRMWARE_DIR)")
 

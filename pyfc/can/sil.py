@@ -136,6 +136,17 @@ def agent_main(path: str) -> int:
 
 
 # ------------------------------------------------------------------ master side
+def _record(path: str, i: int, steps: int, n: int, killed: bool):
+    """An agent process's record, or, for one that left none, NaNs and why."""
+    if os.path.exists(path):
+        return dict(np.load(path))
+    why = "did not finish and was ended" if killed else "left no record"
+    stats = {"agent": i + 1, "tx": {"sent": 0}, "rx": {}, "links": {}}
+    return {"X": np.full((steps + 1, n), np.nan), "U": np.full(steps, np.nan), "QU": np.full(steps, np.nan),
+            "stats": json.dumps(stats), "failure": json.dumps(f"agent {i + 1} {why}")}
+
+
+
 class _Tallied:
     """The master's bus with every frame it sends tallied (the frames its faults drop never are)."""
 
@@ -284,9 +295,16 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
         measured = {"paced": bool(realtime), **wire.load(end - start, link.bitrate, link.data_bitrate)}
         if counters is not None:
             measured["interface"] = counters.delta()
-        for p in procs:
-            p.wait(timeout=60 + 2 * wait)
-        recs = [np.load(os.path.join(work, f"agent{i + 1}.npz")) for i in range(sc.n_agents)]
+        unfinished = []
+        for i, p in enumerate(procs):
+            try:
+                p.wait(timeout=60 + 2 * wait)
+            except subprocess.TimeoutExpired:  # (its neighbour died: it waits out every tick) ended here
+                p.kill()
+                p.wait()
+                unfinished.append(i)
+        recs = [_record(os.path.join(work, f"agent{i + 1}.npz"), i, steps, sc.order, i in unfinished)
+                for i in range(sc.n_agents)]
         failures = [json.loads(str(r["failure"])) for r in recs]
         failure = next((f for f in failures if f), None)
         agents = [json.loads(str(r["stats"])) for r in recs]
@@ -301,7 +319,7 @@ def run_sil(scenario: str, bus_spec: str, quantizer: str | None, duration: float
                  "measured": measured,
                  "agents": agents}
         if pil is not None:
-            stats["firmware"] = agents[pil["index"]].pop("firmware")
+            stats["firmware"] = agents[pil["index"]].pop("firmware", {"agent": pil["index"] + 1, "steps": 0})
         if schedule:  # the agents' own figures beside the master's
             stats["realtime"] = {**schedule.report(),
                                  "agents": [{"agent": a["agent"], **a.pop("realtime", {})} for a in agents]}
