@@ -74,7 +74,12 @@ $(B)/pil/%.o: $(CORE)/src/%.c $(HDRS)
 $(B)/pil/%.o: %.c $(B)/fw_pil_config.h fw_port.h fw_slcan.h fw_uart.h $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(PIL_CFLAGS) -c $< -o $@
+# no heap, no stdio: the PIL program's own objects reference none (libm's errno aside, docs/firmware.md)
+PIL_FORBIDDEN := malloc calloc realloc free sbrk _sbrk _malloc_r _free_r printf puts putchar fprintf sprintf \
+                 snprintf fwrite fputs fputc fflush fopen stdout stderr stdin iprintf
 $(B)/fw_pil.elf: $(PIL_OBJS) link.ld
+	@bad=$$(arm-none-eabi-nm -u $(PIL_OBJS) | awk '{print $$NF}' | sort -u | grep -Fx $(addprefix -e ,$(PIL_FORBIDDEN)) || true); \
+	if [ -n "$$bad" ]; then echo "fw_pil: forbidden symbols referenced:" $$bad >&2; exit 1; fi
 	$(ARM_CC) $(FW_LDFLAGS:$(B)/fw.map=$(B)/fw_pil.map) $(PIL_OBJS) -lm -o $@
 
 # the slcan port's protocol code on the host (tests/test_pil.py drives it with python-can's slcan)
