@@ -292,13 +292,16 @@ def agent_main(path: str) -> int:
         except Exception as exc:  # the main loop reports it
             heard["error"] = f"bridge (bus -> firmware): {exc!r}"
 
+    # the pump's own codec: a Codec's frame buffers are not to be shared between threads
+    pump_codec = Codec(sc.order, link.encoding(sc), "float32")
+
     def forward():  # the SIL bus -> the firmware, as a CAN controller's acceptance filter would pass it
         while not stop.is_set():
             m = bus.recv(timeout=0.05)
             if m is None or m.arbitration_id in own_ids:
                 continue
             try:
-                d = codec.decode(m)
+                d = pump_codec.decode(m)
             except FrameError:
                 d = None
                 heard["rejected"] += 1
