@@ -231,3 +231,13 @@ def test_pil_config_header_carries_the_float32_configuration_exactly():
         pil._c_float(0.1)
     with pytest.raises(ValueError, match="NaN"):
         pil._c_float(float("nan"))
+
+
+def test_an_agent_process_that_left_no_record_is_named_in_the_failure(tmp_path):
+    import json
+
+    from pyfc.can.sil import _record
+
+    r = _record(str(tmp_path / "agent2.npz"), 1, 5, 2, killed=True)
+    assert r["X"].shape == (6, 2) and json.loads(r["failure"]) == "agent 2 did not finish and was ended"
+    assert json.loads(_record(str(tmp_path / "x.npz"), 0, 5, 2, killed=False)["failure"]) == "agent 1 left no record"
