@@ -136,6 +136,17 @@ def agent_main(path: str) -> int:
 
 
 # ------------------------------------------------------------------ master side
+def _record(path: str, i: int, steps: int, n: int, killed: bool):
+    """An agent process's record, or, for one that left none, NaNs and why."""
+    if os.path.exists(path):
+        return dict(np.load(path))
+    why = "did not finish and was ended" if killed else "left no record"
+    stats = {"agent": i + 1, "tx": {"sent": 0}, "rx": {}, "links": {}}
+    return {"X": np.full((steps + 1, n), np.nan), "U": np.full(steps, np.nan), "QU": np.full(steps, np.nan),
+            "stats": json.dumps(stats), "failure": json.dumps(f"agent {i + 1} {why}")}
+
+
+
 class _Tallied:
     """The master's bus with every frame it sends tallied (the frames its faults drop never are)."""
 
@@ -151,12 +162,14 @@ class _Tallied:
 
 def run_sil(scenario: str, bus_spec: str | None, quantizer: str | None, duration: float | None, dt: float | None,
             link: LinkConfig, faults: Faults, wait: float = 2.0, progress=None, real: str = "float64",
-            master_loss: float = 0.0, realtime: bool = False, auth=None):
+            master_loss: float = 0.0, realtime: bool = False, auth=None, pil: dict | None = None):
     """real: the agents' arithmetic (pyfc._backend), each agent process on pyfc._core or pyfc._core_f32.
     master_loss: the probability that each SYNC or reference frame is dropped (seeded by faults.seed).
     realtime: release tick k at t0 + k dt on the wall clock (pyfc/can/pacing.py) instead of as soon
     as the last tick's states are in; each agent waits at most half a period for its neighbours.
-    auth: a pyfc.can.auth.Auth; its key reaches the agent processes through their environment only."""
+    auth: a pyfc.can.auth.Auth; its key reaches the agent processes through their environment only.
+    pil: processor-in-the-loop (pyfc/can/pil.py: prepare()): agent pil["index"] runs on the firmware
+    in QEMU, bridged by a pyfc.can.pil process; its figures come back in stats["firmware"]."""
     if not 0.0 <= master_loss <= 1.0:
         raise ValueError(f"master_loss must be a probability in [0, 1], got {master_loss}")
     if os.path.exists(scenario):  # a file: the agents run elsewhere
@@ -193,7 +206,13 @@ def run_sil(scenario: str, bus_spec: str | None, quantizer: str | None, duration
             # run from the work folder: `python -m` puts the cwd first on sys.path, and a
             # source checkout there would shadow the installed (compiled) package
             env = None if auth is None else {**os.environ, **auth.env()}
-            procs.append(subprocess.Popen([sys.executable, "-m", "pyfc.can.sil", "agent", path],
+            module = "pyfc.can.sil"
+            if pil is not None and i == pil["index"]:
+                cfg["firmware"] = pil
+                with open(path, "w") as f:
+                    json.dump(cfg, f)
+                module = "pyfc.can.pil"
+            procs.append(subprocess.Popen([sys.executable, "-m", module, "agent", path],
                                           stdout=subprocess.PIPE, text=True, cwd=work, env=env))
         for p in procs:
             line = p.stdout.readline().strip()
@@ -277,9 +296,16 @@ def run_sil(scenario: str, bus_spec: str | None, quantizer: str | None, duration
         measured = {"paced": bool(realtime), **wire.load(end - start, link.bitrate, link.data_bitrate)}
         if counters is not None:
             measured["interface"] = counters.delta()
-        for p in procs:
-            p.wait(timeout=60 + 2 * wait)
-        recs = [np.load(os.path.join(work, f"agent{i + 1}.npz")) for i in range(sc.n_agents)]
+        unfinished = []
+        for i, p in enumerate(procs):
+            try:
+                p.wait(timeout=60 + 2 * wait)
+            except subprocess.TimeoutExpired:  # (its neighbour died: it waits out every tick) ended here
+                p.kill()
+                p.wait()
+                unfinished.append(i)
+        recs = [_record(os.path.join(work, f"agent{i + 1}.npz"), i, steps, sc.order, i in unfinished)
+                for i in range(sc.n_agents)]
         failures = [json.loads(str(r["failure"])) for r in recs]
         failure = next((f for f in failures if f), None)
         agents = [json.loads(str(r["stats"])) for r in recs]
@@ -293,6 +319,8 @@ def run_sil(scenario: str, bus_spec: str | None, quantizer: str | None, duration
                  "ticks_with_missing_states": seen["missing_ticks"],
                  "measured": measured,
                  "agents": agents}
+        if pil is not None:
+            stats["firmware"] = agents[pil["index"]].pop("firmware", {"agent": pil["index"] + 1, "steps": 0})
         if schedule:  # the agents' own figures beside the master's
             stats["realtime"] = {**schedule.report(),
                                  "agents": [{"agent": a["agent"], **a.pop("realtime", {})} for a in agents]}
