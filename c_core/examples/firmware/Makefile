@@ -27,7 +27,7 @@ FW_DEFS ?=
 FW_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT -DFC_PLANT_FLOAT $(CAPS) $(WARN) $(FW_DEFS) \
              -ffunction-sections -fdata-sections -fstack-usage -g $(INC)
 FW_LDFLAGS := $(ARCH) -nostartfiles -T link.ld -Wl,--gc-sections -Wl,-Map=$(B)/fw.map --specs=nano.specs
-FW_OBJS  := $(patsubst $(CORE)/src/%.c,$(B)/arm/%.o,$(SRCS)) $(B)/arm/main.o
+FW_OBJS  := $(patsubst $(CORE)/src/%.c,$(B)/arm/%.o,$(SRCS)) $(B)/arm/main.o $(B)/arm/fw_startup.o
 
 # ---- host: the same sources, float (vectors) and double/float (callgrind bench) ----
 HOST_CFLAGS := -std=c99 -O2 $(CAPS) $(WARN) $(INC)
@@ -46,7 +46,11 @@ $(B)/arm/%.o: $(CORE)/src/%.c $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
 
-$(B)/arm/main.o: main.c fw_config.h $(B)/fw_vectors.h $(HDRS)
+$(B)/arm/main.o: main.c fw_config.h fw_startup.h $(B)/fw_vectors.h $(HDRS)
+	@mkdir -p $(@D)
+	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
+
+$(B)/arm/fw_startup.o: fw_startup.c fw_startup.h
 	@mkdir -p $(@D)
 	$(ARM_CC) $(FW_CFLAGS) -c $< -o $@
 
@@ -56,22 +60,22 @@ $(B)/fw.elf: $(FW_OBJS) link.ld
 # secoc_run.sh: the authenticated frames' cost, with CAN FD frame buffers (64 bytes)
 SECOC_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT -DFC_PLANT_FLOAT $(WARN) -ffunction-sections \
                 -fdata-sections -I$(CORE)/include -I$(CORE)/src
-$(B)/secoc_fw.elf: secoc_fw.c $(SRCS) $(HDRS) link.ld
+$(B)/secoc_fw.elf: secoc_fw.c fw_startup.c fw_startup.h $(SRCS) $(HDRS) link.ld
 	@mkdir -p $(@D)
 	$(ARM_CC) $(SECOC_CFLAGS) -nostartfiles -T link.ld -Wl,--gc-sections --specs=nano.specs \
-	    -o $@ secoc_fw.c $(SRCS) -lm
+	    -o $@ secoc_fw.c fw_startup.c $(SRCS) -lm
 
 # ---- processor-in-the-loop (docs/pil.md): `pyfc pil` writes $(B)/fw_pil_config.h from a
 # scenario and builds $(B)/fw_pil.elf. The core's default capacities and FC_CAN_MAX_DATA, as
 # pyfc._core_f32 is built, so that the generated fc_agent_config is the host's field for field.
 PIL_CFLAGS := $(ARCH) -std=c99 -O2 -DFC_REAL_FLOAT $(WARN) $(FW_DEFS) -ffunction-sections -fdata-sections \
               -fstack-usage -g -I$(CORE)/include -I$(CORE)/src -I. -I$(B)
-PIL_APP  := pil_main fw_port_slcan fw_slcan fw_uart
+PIL_APP  := pil_main fw_startup fw_port_slcan fw_slcan fw_uart
 PIL_OBJS := $(patsubst $(CORE)/src/%.c,$(B)/pil/%.o,$(SRCS)) $(PIL_APP:%=$(B)/pil/%.o)
 $(B)/pil/%.o: $(CORE)/src/%.c $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(PIL_CFLAGS) -c $< -o $@
-$(B)/pil/%.o: %.c $(B)/fw_pil_config.h fw_port.h fw_slcan.h fw_uart.h $(HDRS)
+$(B)/pil/%.o: %.c $(B)/fw_pil_config.h fw_port.h fw_slcan.h fw_uart.h fw_startup.h $(HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(PIL_CFLAGS) -c $< -o $@
 # no heap, no stdio: the PIL program's own objects reference none (libm's errno aside, docs/firmware.md)

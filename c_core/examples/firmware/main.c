@@ -18,6 +18,7 @@
 #include <stdint.h>
 
 #include "fw_config.h"
+#include "fw_startup.h"
 #include "fw_vectors.h" /* generated: FW_TICKS, fw_frames, fw_host */
 
 /* The workspace: one static array for every agent stepped here (shared, the
@@ -49,24 +50,7 @@ static fc_agent_output out;
 static fc_quantizer quant;
 
 #define REG(a) (*(volatile uint32_t *)(a))
-#define CPACR REG(0xE000ED88u)
 
-/* ---- semihosting ---- */
-static int semihost(int op, const void *arg)
-{
-    register int r0 __asm__("r0") = op;
-    register const void *r1 __asm__("r1") = arg;
-    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
-    return r0;
-}
-static void put(const char *s) { (void)semihost(0x04, s); } /* SYS_WRITE0 */
-static void __attribute__((noreturn)) sh_exit(int status)
-{
-    /* SYS_EXIT: ADP_Stopped_ApplicationExit -> qemu exits 0, RunTimeErrorUnknown -> 1 */
-    (void)semihost(0x18, (const void *)(uintptr_t)(status == 0 ? 0x20026u : 0x20023u));
-    for (;;) {
-    }
-}
 
 /* ---- tiny formatting ---- */
 static char *u2s(char *p, uint32_t v, uint32_t base, int width)
@@ -85,13 +69,13 @@ static void put_u(uint32_t v)
 {
     char b[16], *p = u2s(b, v, 10, 1);
     *p = 0;
-    put(b);
+    fw_put(b);
 }
 static void put_kv(const char *label, uint32_t v)
 {
-    put(label);
+    fw_put(label);
     put_u(v);
-    put("\n");
+    fw_put("\n");
 }
 static void put_f(float v) /* "0x<bits> <+d.dddddd>" */
 {
@@ -125,18 +109,18 @@ static void put_f(float v) /* "0x<bits> <+d.dddddd>" */
         p = u2s(p, fr, 10, 6);
     }
     *p = 0;
-    put(b);
+    fw_put(b);
 }
 static void __attribute__((noreturn)) fail(const char *what, int tick, fc_status st)
 {
-    put("ERROR ");
-    put(what);
-    put(" tick ");
+    fw_put("ERROR ");
+    fw_put(what);
+    fw_put(" tick ");
     put_u((uint32_t)tick);
-    put(": ");
-    put(fc_status_name((int)st));
-    put("\n");
-    sh_exit(1);
+    fw_put(": ");
+    fw_put(fc_status_name((int)st));
+    fw_put("\n");
+    fw_exit(1);
 }
 
 /* ---- markers for the instruction-count plugin (distinct bodies: no ICF merge) ---- */
@@ -213,17 +197,17 @@ static void run_example1(void)
         if (st != FC_OK)
             fail("fc_agent_step", k, st);
         if (k % FW_CHECK_EVERY == 0 || k == FW_TICKS - 1) {
-            put("ck ");
+            fw_put("ck ");
             put_u((uint32_t)k);
-            put(" x1 ");
+            fw_put(" x1 ");
             put_f(x1);
-            put(" x2 ");
+            fw_put(" x2 ");
             put_f(x2);
-            put(" u ");
+            fw_put(" u ");
             put_f(out.u);
-            put(" qu ");
+            fw_put(" qu ");
             put_f(out.qu);
-            put("\n");
+            fw_put("\n");
         }
         const float mine[4] = {x1, x2, out.u, out.qu};
         for (int v = 0; v < 4; v++) {
@@ -244,18 +228,18 @@ static void run_example1(void)
         if ((st = fc_plant_rk4(&plant, 1, (fc_real)k * FW_DT, FW_DT, 1, x, &out.qu, pw)) != FC_OK)
             fail("fc_plant_rk4", k, st);
     }
-    put("selfcheck ");
+    fw_put("selfcheck ");
     put_u(n_exact);
-    put(" of ");
+    fw_put(" of ");
     put_u(n_vals);
-    put(" values bit-exact vs the host header, max ulp ");
+    fw_put(" values bit-exact vs the host header, max ulp ");
     put_u(max_ulp);
-    put(", first difference at tick ");
+    fw_put(", first difference at tick ");
     if (first_diff < 0)
-        put("none");
+        fw_put("none");
     else
         put_u((uint32_t)first_diff);
-    put("\n");
+    fw_put("\n");
 }
 
 /* ---- agent 1 of Example 1 (n = 2) or 2 (n = 3) against its own plant, the
@@ -288,15 +272,15 @@ static void run_held_bench(fc_agent *a, int order, int kernel)
         if ((st = fc_plant_rk4(plant, 1, (fc_real)k * FW_DT, FW_DT, 1, x, &out.qu, pw)) != FC_OK)
             fail("fc_plant_rk4 held", k, st);
     }
-    put(order == 2 ? "held n2 " : "held n3 ");
-    put(kernel == FC_KERNEL_JETS ? "jets" : "closed");
-    put(" agent 1 after ");
+    fw_put(order == 2 ? "held n2 " : "held n3 ");
+    fw_put(kernel == FC_KERNEL_JETS ? "jets" : "closed");
+    fw_put(" agent 1 after ");
     put_u(FW_HELD_TICKS);
-    put(" ticks: x1 ");
+    fw_put(" ticks: x1 ");
     put_f(x[0]);
-    put(" u ");
+    fw_put(" u ");
     put_f(out.u);
-    put("\n");
+    fw_put("\n");
 }
 
 /* ---- fc_quantizer_step on the host's u sequence of agent 1 ---- */
@@ -328,7 +312,7 @@ static void run_quantizer_bench(int kind)
 }
 
 /* ---- stack painting ---- */
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+extern uint32_t _ebss, _estack; /* link.ld: the stack lies between them */
 #define STACK_PAINT 0x5AA5C33Cu
 static void paint_stack(void)
 {
@@ -364,11 +348,10 @@ static uint32_t __attribute__((noinline)) step_stack(fc_agent *a, const fc_real 
     return (uint32_t)(sp - (uintptr_t)p);
 }
 
-int main(void);
-int main(void)
+int fw_main(void)
 {
     paint_stack();
-    put("pyfc firmware example: Example 1 agent 1 on Cortex-M4F (qemu mps2-an386)\n");
+    fw_put("pyfc firmware example: Example 1 agent 1 on Cortex-M4F (qemu mps2-an386)\n");
     put_kv("size fc_real ", (uint32_t)sizeof(fc_real));
     put_kv("size fc_agent ", (uint32_t)sizeof(fc_agent));
     put_kv("size fc_agent_config ", (uint32_t)sizeof(fc_agent_config));
@@ -387,14 +370,14 @@ int main(void)
     put_kv("size workspace_n2_elems ", (uint32_t)need2);
     put_kv("size workspace_n3_elems ", (uint32_t)need3);
     if (need2 > FW_WORK_LEN || need3 > FW_WORK_LEN) {
-        put("ERROR FW_WORK_LEN too small for fc_agent_workspace_size\n");
-        sh_exit(1);
+        fw_put("ERROR FW_WORK_LEN too small for fc_agent_workspace_size\n");
+        fw_exit(1);
     }
 
     /* window 0: the empty marker pair, the overhead to subtract */
     fw_bench_begin();
     fw_bench_end();
-    put("bench calib 1\n");
+    fw_put("bench calib 1\n");
     run_example1();
     put_kv("bench step_n2 ", FW_BENCH_N);
     run_held_bench(&agent3, 3, FC_KERNEL_AUTO);
@@ -418,34 +401,7 @@ int main(void)
         put_kv("stack fc_agent_step n3 ", step_stack(&agent3, fw_ex2_x0[0], nb3, yr3));
         put_kv("stack fc_agent_step n3 jets ", step_stack(&agent_jets, fw_ex2_x0[0], nb3, yr3));
     }
-    put("done\n");
+    fw_put("done\n");
     return 0;
 }
 
-/* ---- startup ---- */
-void Reset_Handler(void);
-void Fault_Handler(void);
-
-void __attribute__((noreturn)) Reset_Handler(void)
-{
-    CPACR |= 0xFu << 20; /* CP10/CP11 full access: enable the FPU */
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
-    for (uint32_t *s = &_sidata, *d = &_sdata; d < &_edata;)
-        *d++ = *s++;
-    for (uint32_t *d = &_sbss; d < &_ebss;)
-        *d++ = 0;
-    sh_exit(main());
-}
-
-void Fault_Handler(void)
-{
-    put("FAULT\n");
-    sh_exit(1);
-}
-
-typedef void (*fw_vector)(void);
-__attribute__((section(".vectors"), used)) static const fw_vector vectors[16] = {
-    (fw_vector)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, 0, 0, 0, 0, Fault_Handler, Fault_Handler, 0,
-    Fault_Handler, Fault_Handler,
-};

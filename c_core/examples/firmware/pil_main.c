@@ -17,6 +17,7 @@
 #include <stdint.h>
 
 #include "pyfc/fc.h"
+#include "fw_startup.h"
 #include "fw_port.h"
 #include "fw_pil_config.h" /* generated: PIL_*, pil_agent_config, the layouts and link configurations */
 
@@ -28,15 +29,6 @@ static fc_can_codec codec;
 static fc_can_link links, reference;
 static fc_real work[PIL_WORK_LEN];
 
-/* ---- semihosting: the report and the exit, not the frames ---- */
-static int semihost(int op, const void *arg)
-{
-    register int r0 __asm__("r0") = op;
-    register const void *r1 __asm__("r1") = arg;
-    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
-    return r0;
-}
-static void put(const char *s) { (void)semihost(0x04, s); }
 static void put_u(uint32_t v)
 {
     char b[12];
@@ -46,30 +38,24 @@ static void put_u(uint32_t v)
         b[--n] = (char)('0' + v % 10u);
         v /= 10u;
     } while (v);
-    put(b + n);
+    fw_put(b + n);
 }
 static void put_kv(const char *k, uint32_t v)
 {
-    put(k);
+    fw_put(k);
     put_u(v);
-    put("\n");
-}
-static void __attribute__((noreturn)) sh_exit(int status)
-{
-    (void)semihost(0x18, (const void *)(uintptr_t)(status == 0 ? 0x20026u : 0x20023u));
-    for (;;) {
-    }
+    fw_put("\n");
 }
 static void __attribute__((noreturn)) fail(const char *what, long tick, fc_status st)
 {
-    put("ERROR ");
-    put(what);
-    put(" tick ");
+    fw_put("ERROR ");
+    fw_put(what);
+    fw_put(" tick ");
     put_u((uint32_t)tick);
-    put(": ");
-    put(fc_status_name((int)st));
-    put("\n");
-    sh_exit(1);
+    fw_put(": ");
+    fw_put(fc_status_name((int)st));
+    fw_put("\n");
+    fw_exit(1);
 }
 
 /* ---- instruction-count markers (insncount.c): one window per step ---- */
@@ -80,7 +66,7 @@ void __attribute__((noinline)) fw_bench_begin(void) { fw_marker = 1u; }
 void __attribute__((noinline)) fw_bench_end(void) { fw_marker = 2u; }
 
 /* ---- painted stack ---- */
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+extern uint32_t _ebss, _estack; /* link.ld: the stack lies between them */
 #define STACK_PAINT 0x5AA5C33Cu
 static void paint_stack(void)
 {
@@ -112,11 +98,10 @@ static void report(uint32_t steps, uint32_t bad, uint32_t forced)
     put_kv("pil links_accepted ", (uint32_t)links.stats.accepted);
     put_kv("pil links_stale ", (uint32_t)links.stats.stale);
     put_kv("pil links_lost_events ", (uint32_t)links.stats.lost_events);
-    put("pil done\n");
+    fw_put("pil done\n");
 }
 
-int main(void);
-int main(void)
+int fw_main(void)
 {
     paint_stack();
     fc_status st;
@@ -132,7 +117,7 @@ int main(void)
     fw_port_init();
     fw_bench_begin(); /* window 0: the empty marker pair, the overhead to subtract */
     fw_bench_end();
-    put("pil ready\n");
+    fw_put("pil ready\n");
 
     long k = 0; /* the tick to step next */
     int have_sensor = 0, later_sync = 0;
@@ -143,7 +128,7 @@ int main(void)
         const int r = fw_port_poll(&f);
         if (r == FW_PORT_CLOSED && steps > 0) {
             report(steps, bad, forced);
-            sh_exit(0);
+            fw_exit(0);
         }
         if (r != FW_PORT_FRAME)
             continue;
@@ -204,31 +189,3 @@ int main(void)
     }
 }
 
-/* ---- startup ---- */
-#define CPACR (*(volatile uint32_t *)0xE000ED88u)
-void Reset_Handler(void);
-void Fault_Handler(void);
-
-void __attribute__((noreturn)) Reset_Handler(void)
-{
-    CPACR |= 0xFu << 20; /* CP10/CP11 full access: enable the FPU */
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
-    for (uint32_t *s = &_sidata, *d = &_sdata; d < &_edata;)
-        *d++ = *s++;
-    for (uint32_t *d = &_sbss; d < &_ebss;)
-        *d++ = 0;
-    sh_exit(main());
-}
-
-void Fault_Handler(void)
-{
-    put("FAULT\n");
-    sh_exit(1);
-}
-
-typedef void (*fw_vector)(void);
-__attribute__((section(".vectors"), used)) static const fw_vector vectors[16] = {
-    (fw_vector)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, 0, 0, 0, 0, Fault_Handler, Fault_Handler, 0,
-    Fault_Handler, Fault_Handler,
-};

@@ -8,26 +8,9 @@
 #include <stdint.h>
 
 #include "pyfc/fc.h"
+#include "fw_startup.h"
 
 #define N 16
-
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
-#define CPACR (*(volatile uint32_t *)0xE000ED88u)
-
-static int semihost(int op, const void *arg)
-{
-    register int r0 __asm__("r0") = op;
-    register const void *r1 __asm__("r1") = arg;
-    __asm__ volatile("bkpt 0xab" : "+r"(r0) : "r"(r1) : "memory");
-    return r0;
-}
-static void put(const char *s) { (void)semihost(0x04, s); }
-static void __attribute__((noreturn)) sh_exit(int status)
-{
-    (void)semihost(0x18, (const void *)(uintptr_t)(status == 0 ? 0x20026u : 0x20023u));
-    for (;;) {
-    }
-}
 
 volatile uint32_t fw_marker;
 void fw_bench_begin(void);
@@ -40,7 +23,7 @@ static fc_secoc sec;
 static fc_can_frame inner[N], secured[N];
 static fc_can_message msg;
 
-static int run(void)
+int fw_main(void)
 {
     fc_can_layout s = {0}, r = {0};
     s.encoding = FC_CAN_INT24;
@@ -57,28 +40,28 @@ static int run(void)
         return 1;
     const fc_real x[2] = {1.5f, -0.25f};
     int bad = 0;
-    put("bench calib 1\n");
+    fw_put("bench calib 1\n");
     fw_bench_begin();
     fw_bench_end();
-    put("bench pack_state 16\n");
+    fw_put("bench pack_state 16\n");
     for (int k = 0; k < N; k++) {
         fw_bench_begin();
         bad |= fc_can_pack_state(&codec, 1, 0, x, (uint8_t)(1000 + k), &inner[k], 0);
         fw_bench_end();
     }
-    put("bench protect 16\n");
+    fw_put("bench protect 16\n");
     for (int k = 0; k < N; k++) {
         fw_bench_begin();
         bad |= fc_secoc_protect(&sec, &inner[k], 1000 + k, &secured[k]);
         fw_bench_end();
     }
-    put("bench unpack 16\n");
+    fw_put("bench unpack 16\n");
     for (int k = 0; k < N; k++) {
         fw_bench_begin();
         bad |= fc_can_unpack(&codec, &inner[k], &msg);
         fw_bench_end();
     }
-    put("bench verify 16\n");
+    fw_put("bench verify 16\n");
     for (int k = 0; k < N; k++) {
         fw_bench_begin();
         bad |= fc_secoc_unpack(&sec, &codec, &secured[k], 1000 + k, &msg, 0);
@@ -96,32 +79,8 @@ static int run(void)
     }
     line[n++] = '\n';
     line[n] = '\0';
-    put(line);
-    put(bad ? "FAILED\n" : "done\n");
+    fw_put(line);
+    fw_put(bad ? "FAILED\n" : "done\n");
     return bad != 0;
 }
 
-void Reset_Handler(void);
-void Fault_Handler(void);
-void __attribute__((noreturn)) Reset_Handler(void)
-{
-    CPACR |= 0xFu << 20;
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
-    for (uint32_t *src = &_sidata, *d = &_sdata; d < &_edata;)
-        *d++ = *src++;
-    for (uint32_t *d = &_sbss; d < &_ebss;)
-        *d++ = 0;
-    sh_exit(run());
-}
-void Fault_Handler(void)
-{
-    put("FAULT\n");
-    sh_exit(1);
-}
-
-typedef void (*fw_vector)(void);
-__attribute__((section(".vectors"), used)) static const fw_vector vectors[16] = {
-    (fw_vector)(uintptr_t)&_estack, Reset_Handler, Fault_Handler, Fault_Handler,
-    Fault_Handler, Fault_Handler, Fault_Handler, 0, 0, 0, 0, Fault_Handler, Fault_Handler, 0,
-    Fault_Handler, Fault_Handler,
-};
