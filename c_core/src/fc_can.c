@@ -372,7 +372,7 @@ fc_status fc_can_pack_actuator(int agent, fc_real qu, fc_real u, uint8_t counter
     const fc_status st = pil_group(2, &g);
     if (st != FC_OK)
         return st;
-    const fc_real v[2] = {qu, u};
+    const fc_real v[FC_CAN_MAX_VALUES] = {qu, u}; /* the group's size: the analyzers cannot see that it reads 2 */
     return pack_group(&g, (uint32_t)(FC_CAN_ID_ACTUATOR + agent), 0, v, counter, out, NULL);
 }
 
