@@ -160,8 +160,9 @@ class Codec:
         return can.Message(arbitration_id=f.id, is_extended_id=False, is_fd=True, bitrate_switch=True, dlc=f.dlc,
                            data=bytes(self.be.ffi.buffer(f.data, f.dlc)))
 
-    def decode_pil(self, msg: can.Message) -> Decoded:
-        """Checks and decodes a sensor (values x) or actuator frame (values (q(u), u)); FrameError otherwise."""
+    def _frame_from(self, msg: can.Message):
+        """The fc_can_frame of a received message (the codec's own buffer); FrameError for what no
+        frame of the protocol can be (an extended, remote or error frame, or a bad length)."""
         if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
             raise FrameError(lib.FC_E_CAN_ID)
         if msg.dlc > MAX_DATA or len(msg.data) < msg.dlc:
@@ -169,7 +170,11 @@ class Codec:
         f = self._f
         f.id, f.dlc, f.fd = msg.arbitration_id, msg.dlc, 1 if msg.is_fd else 0
         self.be.ffi.memmove(f.data, bytes(msg.data[: msg.dlc]).ljust(MAX_DATA, b"\0"), MAX_DATA)
-        st = self.be.lib.fc_can_unpack_pil(self.order, f, self._m)
+        return f
+
+    def decode_pil(self, msg: can.Message) -> Decoded:
+        """Checks and decodes a sensor (values x) or actuator frame (values (q(u), u)); FrameError otherwise."""
+        st = self.be.lib.fc_can_unpack_pil(self.order, self._frame_from(msg), self._m)
         if st != lib.FC_OK:
             raise FrameError(st)
         m = self._m
@@ -178,14 +183,7 @@ class Codec:
     def decode(self, msg: can.Message, now: int | None = None) -> Decoded:
         """Checks and decodes; raises FrameError (ID, DLC, CRC; with auth also AUTH) otherwise.
         now: the receiver's tick, which an authenticated codec needs to reconstruct the freshness."""
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
-            raise FrameError(lib.FC_E_CAN_ID)
-        if msg.dlc > MAX_DATA or len(msg.data) < msg.dlc:
-            raise FrameError(lib.FC_E_CAN_DLC)
-        f = self._f
-        f.id, f.dlc, f.fd = msg.arbitration_id, msg.dlc, 1 if msg.is_fd else 0
-        ffi = self.be.ffi
-        ffi.memmove(f.data, bytes(msg.data[: msg.dlc]).ljust(MAX_DATA, b"\0"), MAX_DATA)
+        f = self._frame_from(msg)
         tick = None
         if self._s is None:
             st = self.be.lib.fc_can_unpack(self._c, f, self._m)
@@ -199,7 +197,7 @@ class Codec:
             tick = int(self._tick[0])
         m = self._m
         return Decoded(KIND[m.kind], m.agent, m.part, m.counter, tuple(m.value[k] for k in range(m.count)),
-                       m.first, m.invalid, ffi.new("fc_can_message *", m[0]), tick)
+                       m.first, m.invalid, self.be.ffi.new("fc_can_message *", m[0]), tick)
 
 
 def counter_tick(counter: int, now: int) -> int:
